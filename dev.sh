@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# One entry point for a fresh machine:  ./dev.sh demo | ./dev.sh test [pytest args]
+# Creates .venv/ (Python >= 3.12, found under pyenv when `python3` is older) on first use.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+find_python() {
+  for cand in "${PYTHON:-}" python3.12 python3; do
+    [ -n "$cand" ] || continue
+    if command -v "$cand" >/dev/null 2>&1 && "$cand" -c 'import sys; sys.exit(sys.version_info < (3, 12))' 2>/dev/null; then
+      command -v "$cand"; return
+    fi
+  done
+  local root; root=$(pyenv root 2>/dev/null || echo "$HOME/.pyenv")
+  for cand in "$root"/versions/3.1[2-9]*/bin/python3.1[2-9]; do
+    [ -x "$cand" ] && { echo "$cand"; return; }
+  done
+  echo "dev.sh: no Python >= 3.12 found (set PYTHON=/path/to/python3.12)" >&2; exit 1
+}
+
+system_packages() {
+  # Headless MuJoCo rendering needs an OpenGL library (OSMesa or EGL).
+  if ! ldconfig -p 2>/dev/null | grep -q 'libOSMesa\|libEGL.so'; then
+    if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+      (apt-get update -qq && apt-get install -y -qq libosmesa6 libegl1 libgl1 >/dev/null) \
+        || echo "dev.sh: could not install libosmesa6/libegl1; MuJoCo rendering tests will skip" >&2
+    fi
+  fi
+}
+
+setup() {
+  if [ ! -x .venv/bin/python ]; then
+    "$(find_python)" -m venv .venv
+  fi
+  if [ ! -f .venv/.installed ] || [ pyproject.toml -nt .venv/.installed ]; then
+    system_packages
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e ".[test]"
+    touch .venv/.installed
+  fi
+}
+
+cmd=${1:-help}; shift || true
+case "$cmd" in
+  demo) setup; exec .venv/bin/lerobot-egobridge demo "$@" ;;
+  test) setup; exec .venv/bin/python -m pytest -q -ra "$@" ;;
+  setup) setup ;;
+  *) echo "usage: ./dev.sh demo | test [pytest args] | setup" >&2; exit 2 ;;
+esac

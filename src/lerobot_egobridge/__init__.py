@@ -6,4 +6,10 @@ gymnasium ids, and the co-training hook into ``lerobot-train``. Only light confi
 modules are imported here: every LeRobot CLI imports plugins at start-up.
 """
 
+from lerobot_egobridge.cotrain.train_hook import install as _install_train_hook
+from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
+
 __version__ = "0.1.0"
+__all__ = ["EgoBridgeConfig"]
+
+_install_train_hook()

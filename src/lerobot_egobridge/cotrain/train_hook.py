@@ -1,0 +1,149 @@
+"""The one hook into stock ``lerobot-train``: build a CoTrainingDataset when egobridge asks for one.
+
+LeRobot 0.6.1 trains on a single dataset. ``train()`` looks up ``make_train_eval_datasets`` and
+``EpisodeAwareSampler`` in its module's globals at call time, and LeRobot imports plugins after
+that module is loaded, so we swap those two names there. For every run that is not an egobridge
+run with a human dataset both replacements return exactly what LeRobot would have built.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import lerobot
+
+from lerobot_egobridge.cotrain.errors import CoTrainingError
+from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, pick_ego_camera
+
+SUPPORTED_LEROBOT = "0.6.1"
+TRAIN_MODULE = "lerobot.scripts.lerobot_train"
+_PATCHED_FLAG = "_egobridge_cotraining_hook"
+
+# The co-training dataset made by the last dataset call, waiting for its sampler (one train() per process).
+_pending = None
+
+
+def _train_modules() -> list[ModuleType]:
+    """lerobot_train as imported by the console script, and as ``__main__`` under ``python -m``/accelerate."""
+    found = []
+    for name in (TRAIN_MODULE, "__main__"):
+        module = sys.modules.get(name)
+        spec = getattr(module, "__spec__", None)
+        if module is not None and (name == TRAIN_MODULE or (spec is not None and spec.name == TRAIN_MODULE)):
+            found.append(module)
+    return found
+
+
+def install() -> bool:
+    """Patch every loaded lerobot_train module; returns whether one was found. Idempotent."""
+    modules = _train_modules()
+    for module in modules:
+        if getattr(module, _PATCHED_FLAG, False):
+            continue
+        missing = [n for n in ("make_train_eval_datasets", "EpisodeAwareSampler") if not hasattr(module, n)]
+        if missing:
+            raise RuntimeError(
+                f"lerobot-egobridge: lerobot {lerobot.__version__} changed lerobot_train ({', '.join(missing)} "
+                f"missing); this plugin supports lerobot=={SUPPORTED_LEROBOT}"
+            )
+        original_datasets, original_sampler = module.make_train_eval_datasets, module.EpisodeAwareSampler
+        module.make_train_eval_datasets = _datasets_hook(original_datasets)
+        module.EpisodeAwareSampler = _sampler_hook(original_sampler)
+        setattr(module, _PATCHED_FLAG, True)
+    return bool(modules)
+
+
+def _wants_cotraining(cfg) -> bool:
+    return isinstance(getattr(cfg, "policy", None), EgoBridgeConfig) and bool(cfg.policy.human_repo_id)
+
+
+def _datasets_hook(original):
+    def make_train_eval_datasets(cfg):
+        global _pending
+        if not _wants_cotraining(cfg):
+            return original(cfg)
+        if lerobot.__version__ != SUPPORTED_LEROBOT:
+            raise RuntimeError(
+                f"lerobot-egobridge co-training supports lerobot=={SUPPORTED_LEROBOT}, found {lerobot.__version__}"
+            )
+        from lerobot_egobridge.cotrain.dataset import CoTrainingDataset, load_human_dataset
+
+        policy: EgoBridgeConfig = cfg.policy
+        if cfg.dataset.root is not None and not Path(cfg.dataset.root).is_dir():
+            raise CoTrainingError(f"robot dataset {cfg.dataset.repo_id}: root {cfg.dataset.root} does not exist")
+        if cfg.dataset.streaming:
+            raise CoTrainingError("egobridge co-training needs map-style datasets; drop --dataset.streaming")
+        human = load_human_dataset(
+            policy.human_repo_id,
+            policy.human_root,
+            episodes=policy.human_episodes,
+            chunk_size=policy.chunk_size,
+            video_backend=cfg.dataset.video_backend,
+            tolerance_s=cfg.tolerance_s,
+        )
+        robot_train, robot_eval = original(cfg)
+        try:
+            ego = pick_ego_camera(list(robot_train.meta.camera_keys), policy.ego_camera)
+        except ValueError as err:
+            raise CoTrainingError(f"robot dataset {cfg.dataset.repo_id}: {err}") from None
+        dataset = CoTrainingDataset(
+            robot_train,
+            human,
+            ego_camera=ego,
+            chunk_size=policy.chunk_size,
+            use_imagenet_stats=cfg.dataset.use_imagenet_stats,
+        )
+        policy.human_features = dataset.human_policy_features()
+        robot_action_dim = robot_train.meta.features["action"]["shape"][0]
+        _check_action_mapping(policy, robot_action_dim, human.repo_id)
+        logging.info(
+            "egobridge co-training: robot %s (%d frames) + human %s (%d frames), B robot + B human per step",
+            cfg.dataset.repo_id,
+            robot_train.num_frames,
+            human.repo_id,
+            human.num_frames,
+        )
+        _pending = dataset
+        return dataset, robot_eval
+
+    return make_train_eval_datasets
+
+
+def _check_action_mapping(policy: EgoBridgeConfig, robot_action_dim: int, human_name: str) -> None:
+    """Fail at start-up, naming the dataset, when the human action cannot be placed on the robot's."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    saved = policy.output_features
+    policy.output_features = {"action": PolicyFeature(FeatureType.ACTION, (robot_action_dim,))}
+    try:
+        policy.resolved_human_action_dims()
+    except ValueError as err:
+        raise CoTrainingError(f"human dataset {human_name}: key 'action': {err}") from None
+    finally:
+        policy.output_features = saved
+
+
+def _sampler_hook(original):
+    def episode_aware_sampler(*args, **kwargs):
+        global _pending
+        sampler = original(*args, **kwargs)
+        if _pending is None:
+            return sampler
+        from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
+
+        dataset, _pending = _pending, None
+        human = dataset.human
+        episodes = human.episodes if human.episodes is not None else range(human.meta.total_episodes)
+        bounds = human.meta.episodes
+        return CoTrainingSampler(
+            sampler,
+            [bounds["dataset_from_index"][e] for e in episodes],
+            [bounds["dataset_to_index"][e] for e in episodes],
+            seed=kwargs.get("seed", 0),
+            human_absolute_to_relative=human.absolute_to_relative_idx,
+        )
+
+    return episode_aware_sampler

@@ -1,0 +1,135 @@
+"""EgoBridgePolicy: routes human and robot batches through one network and adds the alignment loss."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor
+
+from lerobot_egobridge.alignment import (
+    blur_to_epsilon,
+    joint_ot_loss,
+    latent_w2,
+    mmd_loss,
+    ot_loss,
+    pair_agreement,
+)
+from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
+from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.transformer import EgoBridgeTransformer
+
+
+class EgoBridgePolicy(PreTrainedPolicy):
+    """Algorithm 1 of the paper as a LeRobot policy.
+
+    ``forward`` takes one co-training batch: B robot samples under LeRobot's keys and, when the
+    config has a human dataset, B human samples under ``observation.human.*``. It returns
+    L = BC_robot + BC_human + alpha * L_align and the diagnostics a user needs to watch alignment.
+    Acting (``select_action``) is always the robot embodiment.
+    """
+
+    config_class = EgoBridgeConfig
+    name = "egobridge"
+
+    def __init__(self, config: EgoBridgeConfig, dataset_stats=None, dataset_meta=None, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.ego_camera = config.resolved_ego_camera()
+        self.wrist_cameras = config.wrist_cameras()
+        self.human_dims = config.resolved_human_action_dims()
+        robot_state = config.robot_state_feature
+        human_state = config.human_features.get(human_key(OBS_STATE))
+        self.model = EgoBridgeTransformer(
+            robot_state_dim=robot_state.shape[0] if robot_state else None,
+            human_state_dim=human_state.shape[0] if human_state else None,
+            wrist_cameras=self.wrist_cameras,
+            action_dim=config.action_dim,
+            chunk_size=config.chunk_size,
+            d_model=config.d_model,
+            d_proj=config.d_proj,
+            stem_heads=config.stem_heads,
+            attn_head_dim=config.attn_head_dim,
+            n_stem_queries=config.n_stem_queries,
+            n_context_tokens=config.n_context_tokens,
+            trunk_heads=config.trunk_heads,
+            trunk_layers=config.trunk_layers,
+            head_heads=config.head_heads,
+            head_layers=config.head_layers,
+            head_dim=config.head_dim,
+            dropout=config.dropout,
+            pretrained_backbone_weights=config.pretrained_backbone_weights,
+        )
+        self.reset()
+
+    def get_optim_params(self):
+        return self.parameters()
+
+    def reset(self) -> None:
+        self._action_queue: deque[Tensor] = deque(maxlen=self.config.n_action_steps)
+
+    # ---- encoders ---------------------------------------------------------------------------------
+    def encode_robot(self, batch: dict[str, Tensor]) -> Tensor:
+        return self.model.encode_robot(
+            batch[self.ego_camera], batch.get(OBS_STATE), [batch[key] for key in self.wrist_cameras]
+        )
+
+    def encode_human(self, batch: dict[str, Tensor]) -> Tensor:
+        return self.model.encode_human(batch[human_key(self.ego_camera)], batch.get(human_key(OBS_STATE)))
+
+    # ---- acting -------------------------------------------------------------------------------------
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        return self.model.decode(self.encode_robot(batch))
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        if not self._action_queue:
+            chunk = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]
+            self._action_queue.extend(chunk.transpose(0, 1))
+        return self._action_queue.popleft()
+
+    # ---- training -----------------------------------------------------------------------------------
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        if reduction != "mean":
+            raise ValueError("egobridge couples samples through the alignment loss; only reduction='mean'")
+        cfg = self.config
+        z_r = self.encode_robot(batch)
+        robot_bc = robot_bc_loss(
+            self.model.decode(z_r), batch[ACTION], batch.get(f"{ACTION}_is_pad"), cfg.resolved_action_layout()
+        )
+        log = {"robot_bc": robot_bc.item()}
+        if human_key(ACTION) not in batch:
+            return robot_bc, log
+
+        z_h = self.encode_human(batch)
+        a_h = batch[human_key(ACTION)]
+        human_pad = batch.get(human_key(f"{ACTION}_is_pad"))
+        human_bc = human_bc_loss(self.model.decode(z_h)[..., self.human_dims], a_h, human_pad)
+        a_r = batch[ACTION][..., self.human_dims]
+        align = self._alignment(z_h, z_r, a_h, a_r)
+        loss = robot_bc + human_bc
+        if align is not None:
+            loss = loss + cfg.alpha * align.loss
+            log["align_loss"] = align.loss.item()
+            if align.plan is not None and align.pseudo_pairs is not None:
+                log["pair_agreement"] = pair_agreement(align.plan, align.pseudo_pairs)
+        log["human_bc"] = human_bc.item()
+        log["latent_w2"] = latent_w2(z_h.detach(), z_r.detach()).item()
+        return loss, log
+
+    def _alignment(self, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor):
+        cfg = self.config
+        if cfg.alignment == "none":
+            return None
+        if cfg.alignment == "mmd":
+            return mmd_loss(z_h, z_r, sigma=cfg.mmd_sigma)
+        epsilon = blur_to_epsilon(cfg.sinkhorn_blur)
+        if cfg.alignment == "ot":
+            return ot_loss(z_h, z_r, epsilon=epsilon)
+        return joint_ot_loss(
+            z_h, z_r, a_h, a_r, discount=cfg.dtw_discount, epsilon=epsilon, pairing=cfg.pairing, window=cfg.dtw_window
+        )

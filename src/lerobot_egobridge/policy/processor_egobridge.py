@@ -1,0 +1,47 @@
+"""Pre/post-processing of the egobridge policy: per-embodiment normalisation.
+
+Robot keys are normalised with the robot dataset's stats and ``observation.human.*`` keys with
+the human dataset's own stats (paper: z-score per embodiment). Both live in the saved
+pipeline, so a checkpoint carries them and ``lerobot-eval`` needs nothing extra.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.processor import NormalizerProcessorStep
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+from lerobot.utils.constants import ACTION
+
+from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+
+
+def make_egobridge_pre_post_processors(
+    config: EgoBridgeConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
+) -> tuple[Any, Any]:
+    steps = make_default_policy_processor_steps(config, dataset_stats)
+    human_obs = {k: ft for k, ft in config.human_features.items() if ft.type is not FeatureType.ACTION}
+    normalize = NormalizerProcessorStep(
+        features={**config.input_features, **config.output_features, **human_obs},
+        norm_map=config.normalization_mapping,
+        stats=dataset_stats,
+    )
+    input_steps = [steps.rename_observations, steps.add_batch_dim, steps.to_device, normalize]
+
+    action_key = human_key(ACTION)
+    if action_key in config.human_features:
+        # The human action travels as an observation key (so the preprocessor keeps it); a second
+        # normaliser treats it with the ACTION mode and the human action stats.
+        shape = config.human_features[action_key].shape
+        stats = {action_key: dataset_stats[action_key]} if dataset_stats and action_key in dataset_stats else None
+        input_steps.append(
+            NormalizerProcessorStep(
+                features={action_key: PolicyFeature(FeatureType.STATE, shape)},
+                norm_map={FeatureType.STATE: config.normalization_mapping[FeatureType.ACTION.value]},
+                stats=stats,
+                normalize_observation_keys={action_key},
+            )
+        )
+    return make_policy_processor_pipelines(input_steps=input_steps, output_steps=[steps.unnormalize, steps.to_cpu])

@@ -22,7 +22,7 @@ SUPPORTED_LEROBOT = "0.6.1"
 TRAIN_MODULE = "lerobot.scripts.lerobot_train"
 _PATCHED_FLAG = "_egobridge_cotraining_hook"
 
-# The co-training dataset made by the last dataset call, waiting for its sampler (one train() per process).
+# (co-training dataset, batch size) made by the last dataset call, waiting for its sampler (one train() per process).
 _pending = None
 
 
@@ -106,7 +106,7 @@ def _datasets_hook(original):
             human.repo_id,
             human.num_frames,
         )
-        _pending = dataset
+        _pending = (dataset, cfg.batch_size)  # the sampler needs the batch size to keep a step free of repeats
         return dataset, robot_eval
 
     return make_train_eval_datasets
@@ -134,7 +134,9 @@ def _sampler_hook(original):
             return sampler
         from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
 
-        dataset, _pending = _pending, None
+        from accelerate import PartialState
+
+        (dataset, batch_size), _pending = _pending, None
         human = dataset.human
         episodes = human.episodes if human.episodes is not None else range(human.meta.total_episodes)
         bounds = human.meta.episodes
@@ -143,6 +145,7 @@ def _sampler_hook(original):
             [bounds["dataset_from_index"][e] for e in episodes],
             [bounds["dataset_to_index"][e] for e in episodes],
             seed=kwargs.get("seed", 0),
+            window=batch_size * PartialState().num_processes,
             human_absolute_to_relative=human.absolute_to_relative_idx,
         )
 

@@ -1,0 +1,50 @@
+"""Shared fixtures: tiny synthetic datasets built once per session, and a lerobot CLI runner."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+BIN = Path(sys.executable).parent
+TINY_PRESET = REPO / "configs" / "policy" / "egobridge_tiny.json"
+
+
+@pytest.fixture(scope="session")
+def synthetic_data(tmp_path_factory) -> dict[str, Path]:
+    """Robot (ego + wrist, 14-d), human (ego only, 6-d per-frame) and human with stored chunks."""
+    from lerobot_egobridge.synthetic_datasets import make_human_dataset, make_robot_dataset
+
+    root = tmp_path_factory.mktemp("synthetic")
+    make_robot_dataset(root / "robot", "local/robot")
+    make_human_dataset(root / "human", "local/human")
+    make_human_dataset(root / "human_chunks", "local/human_chunks", precomputed_chunks=5)
+    return {"robot": root / "robot", "human": root / "human", "human_chunks": root / "human_chunks"}
+
+
+def run_cli(args: list[str], *, timeout: float = 600, env: dict | None = None) -> subprocess.CompletedProcess:
+    """Run a console script of this venv; output is kept for the assertion message."""
+    full_env = {**os.environ, "HF_HUB_OFFLINE": "1", **(env or {})}
+    cmd = [str(BIN / args[0]), *args[1:]] if (BIN / args[0]).exists() else args
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=full_env, cwd=REPO)
+
+
+def train_args(data: dict[str, Path], out: Path, *extra: str, human: str | None = "human") -> list[str]:
+    args = [
+        "lerobot-train",
+        f"--config_path={TINY_PRESET}",
+        "--dataset.repo_id=local/robot",
+        f"--dataset.root={data['robot']}",
+        f"--output_dir={out}",
+    ]
+    if human is not None:
+        args += [f"--policy.human_repo_id=local/{human}", f"--policy.human_root={data[human]}"]
+    return args + list(extra)

@@ -1,0 +1,155 @@
+"""CoTrainingDataset / CoTrainingSampler / processors on real (tiny) LeRobotDatasets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets import EpisodeAwareSampler, LeRobotDataset
+
+from lerobot_egobridge.cotrain import CoTrainingDataset, CoTrainingError, CoTrainingSampler, resample_chunk
+from lerobot_egobridge.cotrain.dataset import load_human_dataset
+from lerobot_egobridge.policy.configuration_egobridge import human_key
+
+K = 8
+EGO = "observation.images.ego"
+
+
+def _robot(data) -> LeRobotDataset:
+    return LeRobotDataset("local/robot", root=data["robot"], delta_timestamps={"action": [i / 10 for i in range(K)]},
+                          return_uint8=True)
+
+
+def _human(data, name="human") -> LeRobotDataset:
+    return load_human_dataset(f"local/{name}", str(data[name]), episodes=None, chunk_size=K, video_backend=None,
+                              tolerance_s=1e-4)
+
+
+def test_resample_chunk_is_linear_and_never_fills_missing_samples():
+    chunk = torch.tensor([[0.0], [1.0], [2.0], [3.0]])
+    pad = torch.tensor([False, False, True, False])
+    out, out_pad = resample_chunk(chunk, pad, 7)  # positions 0, .5, 1, 1.5, 2, 2.5, 3
+    torch.testing.assert_close(out[:, 0], torch.tensor([0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]))
+    assert out_pad.tolist() == [False, False, False, True, True, True, False]
+
+
+def test_items_pair_a_robot_frame_with_a_human_frame(synthetic_data):
+    robot, human = _robot(synthetic_data), _human(synthetic_data)
+    co = CoTrainingDataset(robot, human, ego_camera=EGO, chunk_size=K)
+    item = co[(5, 11)]
+    torch.testing.assert_close(item["action"], robot[5]["action"])
+    h = human[11]
+    torch.testing.assert_close(item[human_key("action")], h["action"])
+    torch.testing.assert_close(item[human_key(EGO)], h[EGO])
+    torch.testing.assert_close(item[human_key("observation.state")], h["observation.state"])
+    assert item[human_key("action")].shape == (K, 6) and item[human_key("action_is_pad")].shape == (K,)
+    assert human_key("observation.images.wrist_left") not in item
+    # the human's stats join the robot's under the human namespace; robot stats untouched
+    np.testing.assert_allclose(co.meta.stats[human_key("action")]["mean"], human.meta.stats["action"]["mean"])
+    np.testing.assert_allclose(co.meta.stats["action"]["mean"], robot.meta.stats["action"]["mean"])
+    assert human_key(EGO) in co.meta.camera_keys and co.meta.fps == robot.meta.fps
+
+
+def test_precomputed_human_chunks_are_resampled_to_k(synthetic_data):
+    human = _human(synthetic_data, "human_chunks")
+    co = CoTrainingDataset(_robot(synthetic_data), human, ego_camera=EGO, chunk_size=K)
+    raw = human[12]  # episode 0, frame 12 of 18: the last samples run past the end
+    item = co[(0, 12)]
+    expected, expected_pad = resample_chunk(raw["action"], raw["action_is_pad"].bool(), K)
+    torch.testing.assert_close(item[human_key("action")], expected)
+    assert item[human_key("action_is_pad")].tolist() == expected_pad.tolist()
+    assert expected_pad.any() and not expected_pad.all()
+    torch.testing.assert_close(item[human_key("action")][0], raw["action"][0])
+    torch.testing.assert_close(item[human_key("action")][-1], raw["action"][-1])
+
+
+def test_human_without_ego_camera_fails_naming_dataset_and_key(synthetic_data):
+    with pytest.raises(CoTrainingError, match=r"human dataset local/human: no ego camera 'observation.images.top'"):
+        CoTrainingDataset(_robot(synthetic_data), _human(synthetic_data), ego_camera="observation.images.top",
+                          chunk_size=K)
+
+
+def test_missing_human_root_fails_naming_dataset(tmp_path):
+    with pytest.raises(CoTrainingError, match=r"human dataset local/nope: root .*nope does not exist"):
+        load_human_dataset("local/nope", str(tmp_path / "nope"), episodes=None, chunk_size=K, video_backend=None,
+                           tolerance_s=1e-4)
+
+
+def _co_sampler(n_robot_eps=(0, 10, 25), human_bounds=((0, 7), (7, 30)), seed=3, window=1) -> CoTrainingSampler:
+    robot = EpisodeAwareSampler(list(n_robot_eps[:-1]), list(n_robot_eps[1:]), shuffle=True, seed=seed)
+    return CoTrainingSampler(robot, [a for a, _ in human_bounds], [b for _, b in human_bounds], seed=seed,
+                             window=window)
+
+
+def test_sampler_is_seeded_and_uses_every_human_frame_each_human_epoch():
+    a, b = _co_sampler(), _co_sampler()
+    stream_a = [pair for _ in range(3) for pair in a]
+    stream_b = [pair for _ in range(3) for pair in b]
+    assert stream_a == stream_b
+    humans = [h for _, h in stream_a]
+    n_h = 30
+    for start in range(0, len(humans) - n_h + 1, n_h):
+        assert sorted(humans[start : start + n_h]) == list(range(n_h))
+    robots = [r for r, _ in stream_a[:25]]
+    assert sorted(robots) == list(range(25))
+    assert stream_a != [pair for _ in range(3) for pair in _co_sampler(seed=4)]
+
+
+def test_sampler_resumes_sample_exactly():
+    full = _co_sampler()
+    stream = [pair for _ in range(2) for pair in full]
+    resumed = _co_sampler()
+    resumed.load_state_dict({"epoch": 1, "start_index": 7})
+    assert list(resumed) == stream[25 + 7 :]
+
+
+def test_accelerate_sharding_gives_ranks_disjoint_balanced_batches():
+    from accelerate.data_loader import BatchSamplerShard
+    from torch.utils.data import BatchSampler
+
+    shards = []
+    for rank in range(2):
+        sampler = _co_sampler(n_robot_eps=(0, 40, 96), window=8)
+        epochs = [list(BatchSamplerShard(BatchSampler(sampler, 4, False), num_processes=2, process_index=rank))
+                  for _ in range(4)]  # 4 robot epochs of 96 frames = 12 human epochs of 30: many boundaries
+        shards.append([batch for epoch in epochs for batch in epoch])
+    assert len(shards[0]) == len(shards[1]) == 48
+    for step in range(48):
+        r0, r1 = shards[0][step], shards[1][step]
+        assert len(r0) == len(r1) == 4  # each rank: 4 robot + 4 human samples
+        assert not {r for r, _ in r0} & {r for r, _ in r1}
+        assert not {h for _, h in r0} & {h for _, h in r1}
+
+
+def test_human_tensors_survive_the_preprocessor_with_human_stats(synthetic_data):
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
+    from lerobot_egobridge.policy.processor_egobridge import make_egobridge_pre_post_processors
+
+    human = _human(synthetic_data)
+    co = CoTrainingDataset(_robot(synthetic_data), human, ego_camera=EGO, chunk_size=K)
+    cfg = EgoBridgeConfig(chunk_size=K, n_action_steps=K, device="cpu")
+    features = dataset_to_policy_features(co.meta.features)
+    cfg.input_features = {k: v for k, v in features.items() if k != "action"}
+    cfg.output_features = {"action": features["action"]}
+    cfg.human_features = co.human_policy_features()
+    pre, _ = make_egobridge_pre_post_processors(cfg, dataset_stats=co.meta.stats)
+    batch = torch.utils.data.default_collate([co[(i, 3 * i)] for i in range(4)])
+    for cam in co.meta.camera_keys:
+        batch[cam] = batch[cam].float() / 255.0
+    raw_action, raw_state = batch[human_key("action")].clone(), batch[human_key("observation.state")].clone()
+    out = pre(batch)
+    stats = human.meta.stats
+    torch.testing.assert_close(
+        out[human_key("action")],
+        ((raw_action - torch.as_tensor(stats["action"]["mean"])) / (torch.as_tensor(stats["action"]["std"]) + 1e-8)).float(),
+        rtol=1e-4, atol=1e-4,
+    )
+    torch.testing.assert_close(
+        out[human_key("observation.state")],
+        ((raw_state - torch.as_tensor(stats["observation.state"]["mean"]))
+         / (torch.as_tensor(stats["observation.state"]["std"]) + 1e-8)).float(),
+        rtol=1e-4, atol=1e-4,
+    )
+    assert human_key("action_is_pad") in out and human_key(EGO) in out

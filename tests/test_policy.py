@@ -1,0 +1,171 @@
+"""The egobridge policy on hand-made batches: config inference, losses, routing, save/load."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+import torch.nn.functional as F
+from lerobot.configs.types import FeatureType, PolicyFeature
+
+from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
+from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.modeling_egobridge import EgoBridgePolicy
+
+TINY = dict(
+    chunk_size=6, n_action_steps=4, d_model=16, d_proj=16, stem_heads=2, attn_head_dim=8, n_stem_queries=2,
+    n_context_tokens=2, trunk_heads=2, trunk_layers=1, head_heads=2, head_layers=1, head_dim=8, dropout=0.0,
+    device="cpu", push_to_hub=False,
+)
+IMG = (3, 32, 32)
+
+
+def make_config(robot_action: int = 14, human_action: int | None = 6, **overrides) -> EgoBridgeConfig:
+    cfg = EgoBridgeConfig(**{**TINY, **overrides})
+    cfg.input_features = {
+        "observation.images.ego": PolicyFeature(FeatureType.VISUAL, IMG),
+        "observation.images.wrist_left": PolicyFeature(FeatureType.VISUAL, IMG),
+        "observation.state": PolicyFeature(FeatureType.STATE, (14,)),
+    }
+    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (robot_action,))}
+    if human_action is not None:
+        cfg.human_features = {
+            human_key("observation.images.ego"): PolicyFeature(FeatureType.VISUAL, IMG),
+            human_key("observation.state"): PolicyFeature(FeatureType.STATE, (human_action,)),
+            human_key("action"): PolicyFeature(FeatureType.ACTION, (human_action,)),
+        }
+    return cfg
+
+
+def make_batch(cfg: EgoBridgeConfig, b: int = 4, human: bool = True, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    k, d_a = cfg.chunk_size, cfg.action_dim
+    batch = {
+        "observation.images.ego": torch.rand(b, *IMG, generator=g),
+        "observation.images.wrist_left": torch.rand(b, *IMG, generator=g),
+        "observation.state": torch.randn(b, 14, generator=g),
+        "action": torch.randn(b, k, d_a, generator=g),
+        "action_is_pad": torch.zeros(b, k, dtype=torch.bool),
+    }
+    if human:
+        d_h = cfg.human_features[human_key("action")].shape[0]
+        batch |= {
+            human_key("observation.images.ego"): torch.rand(b, *IMG, generator=g),
+            human_key("observation.state"): torch.randn(b, d_h, generator=g),
+            human_key("action"): torch.randn(b, k, d_h, generator=g),
+            human_key("action_is_pad"): torch.zeros(b, k, dtype=torch.bool),
+        }
+    return batch
+
+
+@pytest.mark.parametrize(
+    ("d_h", "d_r", "expected"),
+    [(3, 7, [0, 1, 2]), (6, 14, [0, 1, 2, 7, 8, 9]), (2, 2, [0, 1]), (14, 14, list(range(14)))],
+)
+def test_human_action_dims_inferred_for_common_layouts(d_h, d_r, expected):
+    assert make_config(robot_action=d_r, human_action=d_h).resolved_human_action_dims() == expected
+
+
+def test_human_action_dims_unplaceable_layout_fails_with_message():
+    with pytest.raises(ValueError, match="cannot place a 4-d human action onto the 14-d robot action"):
+        make_config(human_action=4).resolved_human_action_dims()
+    assert make_config(human_action=4, human_action_dims=[0, 1, 2, 7]).resolved_human_action_dims() == [0, 1, 2, 7]
+
+
+def test_config_rejects_unknown_switches():
+    with pytest.raises(ValueError, match="alignment='wasserstein'"):
+        EgoBridgeConfig(alignment="wasserstein")
+    with pytest.raises(ValueError, match="dtw_discount"):
+        EgoBridgeConfig(dtw_discount=0.0)
+
+
+def test_robot_loss_matches_the_paper_formula_per_arm():
+    g = torch.Generator().manual_seed(0)
+    pred, target = torch.randn(3, 5, 14, generator=g), torch.randn(3, 5, 14, generator=g)
+    pad = torch.zeros(3, 5, dtype=torch.bool)
+    pad[0, 3:] = True
+    valid = ~pad
+    expected = 0.0
+    p, t = pred[valid].view(-1, 2, 7), target[valid].view(-1, 2, 7)
+    expected = (
+        F.smooth_l1_loss(p[..., :3], t[..., :3])
+        + F.smooth_l1_loss(p[..., 6], t[..., 6])
+        + 0.5 * F.mse_loss(p[..., 3:6], t[..., 3:6])
+    )
+    torch.testing.assert_close(robot_bc_loss(pred, target, pad, "arms"), expected)
+    torch.testing.assert_close(robot_bc_loss(pred, target, pad, "plain"), F.smooth_l1_loss(pred[valid], target[valid]))
+
+
+def test_human_loss_ignores_padded_steps():
+    pred, target = torch.zeros(2, 4, 3), torch.ones(2, 4, 3)
+    pad = torch.zeros(2, 4, dtype=torch.bool)
+    target[1, 2:] = 100.0
+    pad[1, 2:] = True
+    torch.testing.assert_close(human_bc_loss(pred, target, pad), torch.tensor(0.5))
+
+
+@pytest.mark.parametrize("alignment", ["joint_ot", "ot", "mmd", "none"])
+def test_forward_routes_both_embodiments_and_logs_diagnostics(alignment):
+    torch.manual_seed(0)
+    cfg = make_config(alignment=alignment)
+    policy = EgoBridgePolicy(cfg)
+    loss, log = policy.forward(make_batch(cfg))
+    assert loss.ndim == 0 and torch.isfinite(loss)
+    assert {"robot_bc", "human_bc", "latent_w2"} <= set(log)
+    if alignment == "none":
+        assert "align_loss" not in log
+        torch.testing.assert_close(loss.item(), log["robot_bc"] + log["human_bc"], rtol=1e-5, atol=1e-6)
+    else:
+        torch.testing.assert_close(
+            loss.item(), log["robot_bc"] + log["human_bc"] + cfg.alpha * log["align_loss"], rtol=1e-5, atol=1e-5
+        )
+    assert ("pair_agreement" in log) == (alignment == "joint_ot")
+
+
+def test_human_data_changes_the_loss_and_target_only_batches_still_train():
+    torch.manual_seed(0)
+    cfg = make_config()
+    policy = EgoBridgePolicy(cfg)
+    with_human, _ = policy.forward(make_batch(cfg))
+    robot_only, log = policy.forward(make_batch(cfg, human=False))
+    assert set(log) == {"robot_bc"}
+    assert with_human.item() > robot_only.item()
+
+
+def test_alignment_gradient_reaches_the_shared_encoder_but_not_the_head():
+    torch.manual_seed(0)
+    cfg = make_config()
+    policy = EgoBridgePolicy(cfg)
+    batch = make_batch(cfg)
+    z_h, z_r = policy.encode_human(batch), policy.encode_robot(batch)
+    align = policy._alignment(z_h, z_r, batch[human_key("action")], batch["action"][..., policy.human_dims])
+    align.loss.backward()
+    ego_grad = policy.model.ego_stem.proj.weight.grad
+    assert ego_grad is not None and ego_grad.abs().sum() > 0
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in policy.model.head.parameters())
+
+
+def test_select_action_pops_a_queue_of_n_action_steps_from_one_chunk():
+    torch.manual_seed(0)
+    cfg = make_config()
+    policy = EgoBridgePolicy(cfg).eval()
+    obs = {k: v for k, v in make_batch(cfg, b=2, human=False).items() if k.startswith("observation")}
+    chunk = policy.predict_action_chunk(obs)
+    assert chunk.shape == (2, cfg.chunk_size, 14)
+    actions = [policy.select_action(obs) for _ in range(cfg.n_action_steps)]
+    torch.testing.assert_close(torch.stack(actions, 1), chunk[:, : cfg.n_action_steps])
+    policy.select_action(obs)  # queue empty -> a fresh chunk
+    assert len(policy._action_queue) == cfg.n_action_steps - 1
+    policy.reset()
+    assert len(policy._action_queue) == 0
+
+
+def test_save_and_reload_round_trip_keeps_human_stems_and_outputs(tmp_path):
+    torch.manual_seed(0)
+    cfg = make_config()
+    policy = EgoBridgePolicy(cfg).eval()
+    batch = make_batch(cfg)
+    policy.save_pretrained(tmp_path)
+    loaded = EgoBridgePolicy.from_pretrained(tmp_path).eval()
+    assert loaded.config.human_features == cfg.human_features
+    torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
+    torch.testing.assert_close(loaded.encode_human(batch), policy.encode_human(batch))

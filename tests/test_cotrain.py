@@ -153,3 +153,50 @@ def test_human_tensors_survive_the_preprocessor_with_human_stats(synthetic_data)
         rtol=1e-4, atol=1e-4,
     )
     assert human_key("action_is_pad") in out and human_key(EGO) in out
+
+
+def test_a_one_step_human_chunk_cannot_be_resampled(tmp_path, synthetic_data):
+    from lerobot_egobridge.synthetic_datasets import make_human_dataset
+
+    make_human_dataset(tmp_path / "h1", "local/h1", episodes=1, frames=4, precomputed_chunks=1, use_videos=False)
+    human = load_human_dataset("local/h1", str(tmp_path / "h1"), episodes=None, chunk_size=K, video_backend=None,
+                               tolerance_s=1e-4)
+    with pytest.raises(CoTrainingError, match=r"human dataset local/h1: 'action' chunk of 1 step\(s\) cannot be"):
+        CoTrainingDataset(_robot(synthetic_data), human, ego_camera=EGO, chunk_size=K)
+
+
+def test_unplaceable_action_layout_fails_naming_dataset_and_key():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_egobridge.cotrain.train_hook import _check_action_mapping
+    from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
+
+    cfg = EgoBridgeConfig()
+    cfg.human_features = {human_key("action"): PolicyFeature(FeatureType.ACTION, (4,))}
+    with pytest.raises(CoTrainingError, match=r"human dataset local/h: key 'action': .*4-d human action onto the 14-d"):
+        _check_action_mapping(cfg, 14, "local/h")
+    _check_action_mapping(cfg, 4, "local/h")  # equal sizes: identity, accepted
+    assert cfg.output_features == {}  # the check leaves the config as it found it
+
+
+def test_hook_returns_lerobots_own_objects_for_every_other_run():
+    from types import SimpleNamespace
+
+    from lerobot_egobridge.cotrain.train_hook import _datasets_hook, _sampler_hook
+    from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
+
+    sentinel = (object(), None)
+    hooked = _datasets_hook(lambda cfg: sentinel)
+    assert hooked(SimpleNamespace(policy=SimpleNamespace(type="act"))) is sentinel
+    assert hooked(SimpleNamespace(policy=EgoBridgeConfig())) is sentinel  # egobridge without a human dataset
+    made = _sampler_hook(lambda *a, **k: ("stock", a, k))([0], [5], shuffle=True, seed=1)
+    assert made == ("stock", ([0], [5]), {"shuffle": True, "seed": 1})
+
+
+def test_padded_human_samples_are_held_not_left_as_nan():
+    from lerobot_egobridge.cotrain import hold_padded_steps
+
+    chunk = torch.tensor([[float("nan")], [1.0], [float("nan")], [3.0], [9.0]])
+    pad = torch.tensor([True, False, True, False, True])
+    torch.testing.assert_close(hold_padded_steps(chunk, pad)[:, 0], torch.tensor([1.0, 1.0, 1.0, 3.0, 3.0]))
+    assert torch.equal(hold_padded_steps(chunk, torch.ones(5, dtype=torch.bool)), torch.zeros(5, 1))

@@ -1,0 +1,31 @@
+"""Latent alignment for human/robot co-training: DTW pairing, Sinkhorn OT, MMD."""
+
+from lerobot_egobridge.alignment.costs import pairwise_mse, squared_distances
+from lerobot_egobridge.alignment.diagnostics import latent_w2, pair_agreement
+from lerobot_egobridge.alignment.dtw import pairwise_dtw, sakoe_chiba_band
+from lerobot_egobridge.alignment.losses import (
+    AlignmentResult,
+    find_pseudo_pairs,
+    joint_ot_loss,
+    median_bandwidth,
+    mmd_loss,
+    ot_loss,
+)
+from lerobot_egobridge.alignment.sinkhorn import blur_to_epsilon, sinkhorn_plan
+
+__all__ = [
+    "AlignmentResult",
+    "blur_to_epsilon",
+    "find_pseudo_pairs",
+    "joint_ot_loss",
+    "latent_w2",
+    "median_bandwidth",
+    "mmd_loss",
+    "ot_loss",
+    "pair_agreement",
+    "pairwise_dtw",
+    "pairwise_mse",
+    "sakoe_chiba_band",
+    "sinkhorn_plan",
+    "squared_distances",
+]

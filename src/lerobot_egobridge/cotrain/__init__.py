@@ -10,7 +10,7 @@ from lerobot_egobridge.cotrain.train_hook import install as install_train_hook
 
 def __getattr__(name: str):
     # The dataset pieces import LeRobotDataset (seconds); only load them when asked for.
-    if name in ("CoTrainingDataset", "load_human_dataset", "resample_chunk"):
+    if name in ("CoTrainingDataset", "hold_padded_steps", "load_human_dataset", "resample_chunk"):
         from lerobot_egobridge.cotrain import dataset
 
         return getattr(dataset, name)
@@ -25,6 +25,7 @@ __all__ = [
     "CoTrainingDataset",
     "CoTrainingError",
     "CoTrainingSampler",
+    "hold_padded_steps",
     "install_train_hook",
     "load_human_dataset",
     "resample_chunk",

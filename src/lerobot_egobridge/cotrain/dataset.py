@@ -42,6 +42,20 @@ def resample_chunk(chunk: torch.Tensor, is_pad: torch.Tensor, steps: int) -> tup
     return out, pad
 
 
+def hold_padded_steps(chunk: torch.Tensor, is_pad: torch.Tensor) -> torch.Tensor:
+    """Replace padded (possibly NaN) steps of an (S, d) chunk by the nearest earlier valid step
+    (the first valid one before it), so losses and DTW stay finite; the mask still marks them."""
+    valid = ~is_pad & torch.isfinite(chunk).all(-1)
+    if valid.all():
+        return chunk
+    if not valid.any():
+        return torch.zeros_like(chunk)
+    steps = torch.arange(chunk.shape[0])
+    last_valid = torch.cummax(torch.where(valid, steps, -1), 0).values
+    first_valid = int(steps[valid][0])
+    return chunk[torch.where(last_valid < 0, first_valid, last_valid)]
+
+
 def _pooled_chunk_stats(stats: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per-dim stats of a (S, d) chunk feature, pooled over its S steps (the chunk is resampled)."""
     out = {}
@@ -180,7 +194,8 @@ class CoTrainingDataset(torch.utils.data.Dataset):
         action = frame[ACTION]
         if self.precomputed_chunks:
             pad = frame[self.stored_pad].bool() if self.stored_pad else torch.zeros(action.shape[0], dtype=torch.bool)
-            action, pad = resample_chunk(action, pad, self.chunk_size)
+            pad = pad | ~torch.isfinite(action).all(-1)
+            action, pad = resample_chunk(hold_padded_steps(action, pad), pad, self.chunk_size)
         else:
             pad = frame[ACTION + PAD_SUFFIX]
         out[human_key(ACTION)] = action

@@ -169,3 +169,69 @@ def test_save_and_reload_round_trip_keeps_human_stems_and_outputs(tmp_path):
     assert loaded.config.human_features == cfg.human_features
     torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
     torch.testing.assert_close(loaded.encode_human(batch), policy.encode_human(batch))
+
+
+def make_pusht_like_config(**overrides) -> EgoBridgeConfig:
+    cfg = EgoBridgeConfig(**{
+        **TINY, "backbone": "diffusion", "chunk_size": 8, "n_action_steps": 4, "down_dims": (16, 32),
+        "diffusion_step_embed_dim": 16, "spatial_softmax_num_keypoints": 8, "n_groups": 4, "num_train_timesteps": 10,
+        **overrides,
+    })
+    cfg.input_features = {
+        "observation.image": PolicyFeature(FeatureType.VISUAL, IMG),
+        "observation.state": PolicyFeature(FeatureType.STATE, (2,)),
+    }
+    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (2,))}
+    cfg.human_features = {
+        human_key("observation.image"): PolicyFeature(FeatureType.VISUAL, IMG),
+        human_key("observation.state"): PolicyFeature(FeatureType.STATE, (2,)),
+        human_key("action"): PolicyFeature(FeatureType.ACTION, (2,)),
+    }
+    return cfg
+
+
+def pusht_like_batch(b: int = 4, k: int = 8, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    batch = {}
+    for prefix in ("observation.", human_key("")):
+        batch[prefix + "image"] = torch.rand(b, *IMG, generator=g)
+        batch[prefix + "state"] = torch.randn(b, 2, generator=g)
+    batch["action"] = torch.randn(b, k, 2, generator=g)
+    batch[human_key("action")] = torch.randn(b, k, 2, generator=g)
+    return batch
+
+
+def test_diffusion_backbone_loss_is_lerobots_diffusion_loss_and_z_is_its_conditioning():
+    torch.manual_seed(0)
+    policy = EgoBridgePolicy(make_pusht_like_config())
+    batch = pusht_like_batch()
+    net = policy.model.net
+    stacked = {"observation.state": batch["observation.state"].unsqueeze(1),
+               "observation.images": batch["observation.image"][:, None, None], "action": batch["action"],
+               "action_is_pad": torch.zeros(4, 8, dtype=torch.bool)}
+    z = policy.encode_robot(batch)
+    torch.testing.assert_close(z, net._prepare_global_conditioning(stacked))
+    assert z.shape == (4, 2 * 8 + 2)  # spatial-softmax keypoints (x, y) || agent state
+    torch.manual_seed(7)
+    ours = policy._robot_bc(z, batch)
+    torch.manual_seed(7)
+    torch.testing.assert_close(ours, net.compute_loss(stacked))
+
+
+def test_diffusion_backbone_cotrains_and_acts():
+    torch.manual_seed(0)
+    cfg = make_pusht_like_config()
+    policy = EgoBridgePolicy(cfg)
+    loss, log = policy.forward(pusht_like_batch())
+    assert torch.isfinite(loss) and {"robot_bc", "human_bc", "align_loss", "latent_w2", "pair_agreement"} <= set(log)
+    policy.eval()
+    obs = {k: v[:2] for k, v in pusht_like_batch().items() if k in ("observation.image", "observation.state")}
+    assert policy.predict_action_chunk(obs).shape == (2, 8, 2)
+    assert policy.select_action(obs).shape == (2, 2) and len(policy._action_queue) == cfg.n_action_steps - 1
+
+
+def test_diffusion_backbone_refuses_a_human_it_cannot_share_the_encoder_with():
+    cfg = make_pusht_like_config()
+    cfg.human_features[human_key("observation.state")] = PolicyFeature(FeatureType.STATE, (3,))
+    with pytest.raises(ValueError, match="human 'observation.state' must match"):
+        cfg.validate_features()

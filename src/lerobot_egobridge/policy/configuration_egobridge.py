@@ -11,7 +11,7 @@ from lerobot.optim.schedulers import DiffuserSchedulerConfig
 
 ALIGNMENTS = ("joint_ot", "ot", "mmd", "none")
 PAIRINGS = ("dtw", "mse")
-BACKBONES = ("transformer",)
+BACKBONES = ("transformer", "diffusion")
 ACTION_LAYOUTS = ("auto", "arms", "plain")
 HUMAN_PREFIX = "observation.human."
 """Human (source) batch keys live under this namespace so LeRobot's preprocessor keeps them."""
@@ -67,6 +67,12 @@ class EgoBridgeConfig(PreTrainedConfig):
         action_layout: "arms" = per-arm [xyz, euler, gripper] blocks of 7 (robot loss SmoothL1 xyz +
             SmoothL1 gripper + 0.5 MSE euler); "plain" = SmoothL1 on every dim; "auto" = "arms"
             when the action size is a multiple of 7.
+    Model (diffusion backbone, appendix "Sim PushT"): LeRobot's own DiffusionModel; z is its global
+        conditioning (image features || state). vision_backbone, crop_shape, crop_is_random,
+        spatial_softmax_num_keypoints, use_group_norm, down_dims, kernel_size, n_groups,
+        diffusion_step_embed_dim, noise_scheduler_type (DDPM or DDIM), num_train_timesteps,
+        num_inference_steps (None = num_train_timesteps) mean what they mean in LeRobot's
+        DiffusionConfig. The human must share the robot's cameras, state and action sizes.
     Alignment (Algorithm 1):
         alignment: joint_ot (EgoBridge), ot (Standard OT), mmd, none (co-train).
         pairing: dtw or mse (ablation) for the joint_ot pseudo-pairs.
@@ -112,6 +118,19 @@ class EgoBridgeConfig(PreTrainedConfig):
     dropout: float = 0.1
     action_layout: str = "auto"
 
+    vision_backbone: str = "resnet18"
+    crop_shape: tuple[int, int] | None = None
+    crop_is_random: bool = True
+    spatial_softmax_num_keypoints: int = 32
+    use_group_norm: bool = True
+    down_dims: tuple[int, ...] = (512, 1024, 2048)
+    kernel_size: int = 5
+    n_groups: int = 8
+    diffusion_step_embed_dim: int = 128
+    noise_scheduler_type: str = "DDPM"
+    num_train_timesteps: int = 100
+    num_inference_steps: int | None = None
+
     alignment: str = "joint_ot"
     pairing: str = "dtw"
     alpha: float = 0.7
@@ -140,6 +159,8 @@ class EgoBridgeConfig(PreTrainedConfig):
             )
         if not 0.0 < self.dtw_discount <= 1.0:
             raise ValueError(f"dtw_discount must be in (0, 1]; got {self.dtw_discount}")
+        if self.backbone == "diffusion" and self.pretrained_backbone_weights and self.use_group_norm:
+            raise ValueError("egobridge: ResNet-18 weights need use_group_norm=false (they hold BatchNorm statistics)")
         if self.sinkhorn_blur <= 0:
             raise ValueError(f"sinkhorn_blur must be > 0; got {self.sinkhorn_blur}")
         # draccus hands JSON dicts back for human_features; rebuild the dataclasses.
@@ -182,7 +203,25 @@ class EgoBridgeConfig(PreTrainedConfig):
         if self.action_feature is None or len(self.action_feature.shape) != 1:
             raise ValueError("egobridge needs a 1-D 'action' feature")
         self.resolved_ego_camera()
-        self.resolved_human_action_dims()
+        dims = self.resolved_human_action_dims()
+        if self.backbone == "diffusion":
+            self._validate_diffusion_features(dims)
+
+    def _validate_diffusion_features(self, human_dims: list[int] | None) -> None:
+        if self.robot_state_feature is None:
+            raise ValueError("egobridge diffusion backbone needs an 'observation.state' feature")
+        if not self.is_cotraining:
+            return
+        if human_dims != list(range(self.action_dim)):
+            raise ValueError("egobridge diffusion backbone: the human action must have the robot's action size")
+        if self.wrist_cameras():
+            raise ValueError(
+                f"egobridge diffusion backbone co-trains on the shared camera only; the robot also has "
+                f"{self.wrist_cameras()}"
+            )
+        human_state = self.human_features.get(human_key("observation.state"))
+        if human_state is None or human_state.shape != self.robot_state_feature.shape:
+            raise ValueError("egobridge diffusion backbone: the human 'observation.state' must match the robot's")
 
     # ---- derived layout ---------------------------------------------------------------------------
     @property

@@ -14,6 +14,16 @@ import torchvision
 from torch import Tensor, nn
 
 
+def load_resnet18_weights(trunk: nn.Sequential, weights_path: str) -> None:
+    """Load a local torchvision ResNet-18 state dict into its conv trunk (children minus pool and fc)."""
+    path = Path(weights_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: ResNet-18 weights file not found")
+    resnet = torchvision.models.resnet18(weights=None)
+    resnet.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+    trunk.load_state_dict(nn.Sequential(*list(resnet.children())[:-2]).state_dict())
+
+
 class MultiHeadAttention(nn.Module):
     """Attention whose per-head width is a free parameter (the paper sets d_attn apart from d)."""
 
@@ -66,13 +76,9 @@ class VisionStem(nn.Module):
         weights_path: str | None = None,
     ):
         super().__init__()
-        resnet = torchvision.models.resnet18(weights=None)
+        self.backbone = nn.Sequential(*list(torchvision.models.resnet18(weights=None).children())[:-2])
         if weights_path is not None:
-            path = Path(weights_path)
-            if not path.is_file():
-                raise FileNotFoundError(f"{path}: ResNet-18 weights file not found")
-            resnet.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
-        self.backbone = nn.Sequential(*list(resnet.children())[:-2])  # drop avgpool + fc
+            load_resnet18_weights(self.backbone, weights_path)
         self.proj = nn.Linear(512, d_proj)
         self.stem = QueryStem(d_proj, d_model, n_queries, heads, head_dim)
 

@@ -235,3 +235,32 @@ def test_diffusion_backbone_refuses_a_human_it_cannot_share_the_encoder_with():
     cfg.human_features[human_key("observation.state")] = PolicyFeature(FeatureType.STATE, (3,))
     with pytest.raises(ValueError, match="human 'observation.state' must match"):
         cfg.validate_features()
+
+
+def test_ema_follows_the_warmup_schedule_and_is_what_acts(tmp_path):
+    torch.manual_seed(0)
+    cfg = make_config(ema_power=0.75)
+    policy = EgoBridgePolicy(cfg)
+    w = policy.model.head.out.weight
+    ema_w = policy.ema.average.head.out.weight
+    start = ema_w.clone()
+    assert policy.ema.decay() == 0.0
+    with torch.no_grad():
+        w.add_(1.0)
+    policy.update()  # decay 0: the average jumps to the weights
+    torch.testing.assert_close(ema_w, w)
+    with torch.no_grad():
+        w.add_(1.0)
+    d = 1 - 2 ** -0.75
+    policy.update()
+    torch.testing.assert_close(ema_w, d * (start + 1) + (1 - d) * w)
+    assert all(p is not ema_w for p in policy.get_optim_params())
+    obs = {k: v for k, v in make_batch(cfg, b=2, human=False).items() if k.startswith("observation")}
+    policy.eval()
+    chunk = policy.predict_action_chunk(obs)
+    torch.testing.assert_close(chunk, policy.ema.average.decode(policy.ema.average.encode_robot(
+        obs["observation.images.ego"], obs["observation.state"], [obs["observation.images.wrist_left"]])))
+    policy.save_pretrained(tmp_path)
+    loaded = EgoBridgePolicy.from_pretrained(tmp_path)
+    torch.testing.assert_close(loaded.ema.average.head.out.weight, ema_w)
+    assert int(loaded.ema.step) == 2

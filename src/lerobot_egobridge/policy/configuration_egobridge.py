@@ -79,6 +79,8 @@ class EgoBridgeConfig(PreTrainedConfig):
         alpha: weight of the alignment loss. dtw_discount: lambda on pseudo-pair costs.
         sinkhorn_blur: GeomLoss-style blur; epsilon = 2 * blur**2 on our |x - y|^2 cost.
         dtw_window: optional Sakoe-Chiba band (steps). mmd_sigma: RBF bandwidth, None = median.
+    ema_power: keep an exponential moving average of the weights with this warm-up power (paper sim:
+        0.75) and act with it; None = no EMA.
     Optimisation: optimizer_lr, optimizer_weight_decay, scheduler_name (a diffusers schedule:
         "linear", "cosine", "constant", ...), scheduler_warmup_steps.
     """
@@ -138,6 +140,8 @@ class EgoBridgeConfig(PreTrainedConfig):
     sinkhorn_blur: float = 0.05
     dtw_window: int | None = None
     mmd_sigma: float | None = None
+
+    ema_power: float | None = None
 
     optimizer_lr: float = 5e-5
     optimizer_weight_decay: float = 1e-4

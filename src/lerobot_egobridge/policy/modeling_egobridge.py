@@ -19,6 +19,7 @@ from lerobot_egobridge.alignment import (
 )
 from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.ema import EMA
 from lerobot_egobridge.policy.diffusion_backbone import DiffusionBackbone, diffusion_config
 from lerobot_egobridge.policy.transformer import EgoBridgeTransformer, load_resnet18_weights
 
@@ -43,10 +44,16 @@ class EgoBridgePolicy(PreTrainedPolicy):
         self.wrist_cameras = config.wrist_cameras()
         self.human_dims = config.resolved_human_action_dims()
         self.model = _build_transformer(config) if config.backbone == "transformer" else _build_diffusion(config)
+        self.ema = EMA(self.model, config.ema_power) if config.ema_power else None
         self.reset()
 
     def get_optim_params(self):
-        return self.parameters()
+        return self.model.parameters()
+
+    def update(self) -> None:
+        """Called by lerobot-train after every optimizer step."""
+        if self.ema is not None:
+            self.ema.update(self.model)
 
     def reset(self) -> None:
         self._action_queue: deque[Tensor] = deque(maxlen=self.config.n_action_steps)
@@ -55,6 +62,11 @@ class EgoBridgePolicy(PreTrainedPolicy):
     @property
     def _is_diffusion(self) -> bool:
         return isinstance(self.model, DiffusionBackbone)
+
+    @property
+    def _acting_model(self):
+        """The EMA weights when there are any (evaluation), else the trained ones."""
+        return self.ema.average if self.ema is not None else self.model
 
     def encode_robot(self, batch: dict[str, Tensor]) -> Tensor:
         """z_R: (B, M, d) for the transformer, (B, global_cond_dim) for diffusion."""
@@ -85,8 +97,11 @@ class EgoBridgePolicy(PreTrainedPolicy):
     # ---- acting -------------------------------------------------------------------------------------
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        z = self.encode_robot(batch)
-        return self.model.sample(z) if self._is_diffusion else self.model.decode(z)
+        model = self._acting_model
+        if self._is_diffusion:
+            return model.sample(model.encode([batch[self.ego_camera]], batch[OBS_STATE]))
+        z = model.encode_robot(batch[self.ego_camera], batch.get(OBS_STATE), [batch[k] for k in self.wrist_cameras])
+        return model.decode(z)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

@@ -19,7 +19,7 @@ def _step_logs(output: str) -> list[dict[str, float]]:
     for line in output.splitlines():
         if " step:" not in line:
             continue
-        pairs = re.findall(r"(\w+):(-?[\d.]+(?:e[-+]?\d+)?)", line.split(" step:", 1)[1])
+        pairs = re.findall(r"(\w+):(-?[\d.]+(?:e[-+]?\d+)?)", "step:" + line.split(" step:", 1)[1])
         logs.append({k: float(v) for k, v in pairs})
     return logs
 
@@ -83,6 +83,14 @@ def test_checkpoint_reloads_with_per_embodiment_normalisation_and_acts(synthetic
     mean = torch.as_tensor(robot.meta.stats["action"]["mean"])
     std = torch.as_tensor(robot.meta.stats["action"]["std"])
     assert ((actions[0][0] - mean).abs() / (std + 1e-6)).max() < 50
+
+    # --resume picks the co-training up where it stopped (data order included)
+    resumed = run_cli(["lerobot-train", f"--config_path={ckpt / 'train_config.json'}", "--resume=true", "--steps=3"])
+    output = resumed.stdout + resumed.stderr
+    assert resumed.returncode == 0, output[-6000:]
+    assert "Resuming data order at epoch 0, sample 8" in output
+    logs = _step_logs(output)
+    assert [log["step"] for log in logs] == [3.0] and "human_bc" in logs[0]
 
 
 def test_stock_policy_trains_unchanged_with_the_plugin_installed(synthetic_data, tmp_path):

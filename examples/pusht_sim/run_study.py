@@ -1,0 +1,197 @@
+"""The paper's Push-T simulation study (table "adaptation") with stock LeRobot tools and this plugin.
+
+    python examples/pusht_sim/run_study.py --scale smoke|cpu|paper --out outputs/pusht_study
+
+1. ``lerobot-egobridge collect-pusht-mixture``: robot = triangle pusher; human = circle pusher in
+   four variants (white/purple background x original/mirrored T), from the scripted expert.
+2. ``lerobot-train`` five times: EgoBridge, Target-only, Co-train, Standard OT, MMD (one config,
+   only ``--policy.alignment`` and the human dataset differ).
+3. ``lerobot-egobridge eval-pusht`` of each checkpoint with the triangle pusher in three settings
+   (white/original, purple/original, purple/mirrored) on the paper's seed protocol.
+4. ``results.json``, ``results.md`` (the paper's table layout, the paper's numbers beside ours, the
+   scale and steps used) and ``results.png`` (bar plot).
+
+Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
+``cpu`` is the largest study that fits in about an hour on a 2-core CPU; ``paper`` is the paper's
+sizes (100 + 250 demos, 130k steps, 100 seeds) and needs a GPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+
+
+@dataclass(frozen=True)
+class Scale:
+    data_scale: float  # x the paper's 100 robot / 250 human demos
+    preset: str  # configs/policy/<preset>.json
+    steps: int
+    batch_size: int
+    n_seeds: int
+    episode_length: int
+
+
+SCALES = {
+    "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20),
+    "cpu": Scale(0.2, "egobridge_pusht_cpu", steps=500, batch_size=16, n_seeds=20, episode_length=300),
+    "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
+}
+METHODS = {  # name -> (alignment, uses human data)
+    "EgoBridge": ("joint_ot", True),
+    "Target Only": ("none", False),
+    "Cotrain": ("none", True),
+    "Standard OT": ("ot", True),
+    "MMD": ("mmd", True),
+}
+SETTINGS = {  # column -> triangle-pusher eval env
+    "In-distribution": ("white", "original"),
+    "Purple Bg": ("purple", "original"),
+    "Purple Bg + Mirrored T": ("purple", "mirrored"),
+}
+PAPER = {  # table "adaptation": (mean reward, SR %) per setting
+    "EgoBridge": [(0.7605, 53.0), (0.7206, 48.0), (0.6520, 39.0)],
+    "Target Only": [(0.5555, 39.0), (0.0904, 0.0), (0.0992, 0.0)],
+    "Cotrain": [(0.7062, 48.0), (0.6899, 42.0), (0.6214, 31.0)],
+    "Standard OT": [(0.7009, 38.0), (0.5303, 15.0), (0.5109, 8.0)],
+    "MMD": [(0.6439, 45.0), (0.4867, 22.0), (0.5876, 14.0)],
+}
+
+
+def run(cmd: list[str], log: Path) -> None:
+    """Run one step of the study; its output goes to a log file, a failure stops the study."""
+    print("$", " ".join(cmd), flush=True)
+    with log.open("w") as f:
+        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"},
+                              cwd=REPO).returncode
+    if code != 0:
+        sys.exit(f"study step failed (exit {code}); see {log}")
+
+
+def collect(out: Path, scale: Scale, workers: int) -> Path:
+    data = out / "data"
+    if not data.exists():
+        run([str(BIN / "lerobot-egobridge"), "collect-pusht-mixture", "--out", str(data), "--scale",
+             str(scale.data_scale), "--workers", str(workers), "--repo-prefix", "local/pusht"], out / "collect.log")
+    return data
+
+
+def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
+    alignment, with_human = METHODS[method]
+    run_dir = out / "train" / method.lower().replace(" ", "_")
+    ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
+    if ckpt.is_dir():
+        return ckpt
+    cmd = [
+        str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs/policy' / (scale.preset + '.json')}",
+        "--dataset.repo_id=local/pusht_robot", f"--dataset.root={data / 'robot'}",
+        f"--policy.alignment={alignment}", f"--steps={scale.steps}", f"--save_freq={scale.steps}",
+        f"--batch_size={scale.batch_size}", f"--seed={seed}", f"--output_dir={run_dir}",
+    ]
+    if with_human:
+        cmd += ["--policy.human_repo_id=local/pusht_human", f"--policy.human_root={data / 'human'}"]
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    run(cmd, out / f"train_{run_dir.name}.log")
+    return ckpt
+
+
+def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
+    background, t_shape = SETTINGS[setting]
+    report = out / "eval" / f"{method.lower().replace(' ', '_')}__{background}_{t_shape}.json"
+    if not report.is_file():
+        report.parent.mkdir(parents=True, exist_ok=True)
+        run([str(BIN / "lerobot-egobridge"), "eval-pusht", "--policy-path", str(ckpt), "--pusher", "triangle",
+             "--background", background, "--t-shape", t_shape, "--n-seeds", str(scale.n_seeds),
+             "--episode-length", str(scale.episode_length), "--out", str(report)], report.with_suffix(".log"))
+    return json.loads(report.read_text())
+
+
+def markdown(results: dict, scale_name: str, scale: Scale) -> str:
+    head = "| Method | " + " | ".join(f"{s} (Mean Reward \\| SR)" for s in SETTINGS) + " |"
+    lines = [
+        f"# Push-T cross-embodiment study, scale `{scale_name}`",
+        "",
+        f"Ours: {scale.data_scale:g} x the paper's demos, preset `{scale.preset}`, {scale.steps} training steps at "
+        f"batch {scale.batch_size}, {scale.n_seeds} protocol seeds, episodes of {scale.episode_length} steps. "
+        "Paper: table 'adaptation' (130k steps, 100 seeds).",
+        "",
+        head,
+        "|---|" + "---|" * len(SETTINGS),
+    ]
+    for method in METHODS:
+        cells = []
+        for i, setting in enumerate(SETTINGS):
+            ours = results[method][setting]
+            paper_reward, paper_sr = PAPER[method][i]
+            cells.append(f"{ours['mean_reward']:.4f} \\| {100 * ours['success_rate']:.2f}% "
+                         f"(paper {paper_reward:.4f} \\| {paper_sr:.2f}%)")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict, path: Path, scale_name: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=False)
+    x = np.arange(len(SETTINGS))
+    width = 0.8 / len(METHODS)
+    for ax, metric, label in ((axes[0], "mean_reward", "Mean Reward"), (axes[1], "success_rate", "SR (> 0.9)")):
+        for i, method in enumerate(METHODS):
+            values = [results[method][s][metric] for s in SETTINGS]
+            ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
+        ax.set_xticks(x, list(SETTINGS), fontsize=8)
+        ax.set_ylim(0, 1)
+        ax.set_title(f"{label} (scale {scale_name})")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scale", choices=list(SCALES), default="smoke")
+    parser.add_argument("--out", type=Path, default=Path("outputs/pusht_study"))
+    parser.add_argument("--workers", type=int, default=min(4, os.cpu_count() or 1))
+    parser.add_argument("--seed", type=int, default=1000)
+    args = parser.parse_args(argv)
+    scale = SCALES[args.scale]
+    out = args.out / args.scale
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.time()
+    data = collect(out, scale, args.workers)
+    results: dict[str, dict] = {}
+    for method in METHODS:
+        ckpt = train(out, data, scale, method, args.seed)
+        results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
+    summary = {
+        "scale": args.scale,
+        "settings": asdict(scale),
+        "wall_s": round(time.time() - start, 1),
+        "ours": {m: {s: {k: r[k] for k in ("mean_reward", "success_rate", "success_95", "n_episodes")}
+                     for s, r in per.items()} for m, per in results.items()},
+        "paper": {m: {s: {"mean_reward": v[0], "success_rate": v[1] / 100} for s, v in zip(SETTINGS, vals)}
+                  for m, vals in PAPER.items()},
+    }
+    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    (out / "results.md").write_text(markdown(summary["ours"], args.scale, scale))
+    plot(summary["ours"], out / "results.png", args.scale)
+    print((out / "results.md").read_text())
+    print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'} in {summary['wall_s']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

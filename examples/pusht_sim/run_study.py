@@ -6,8 +6,8 @@
    four variants (white/purple background x original/mirrored T), from the scripted expert.
 2. ``lerobot-train`` five times: EgoBridge, Target-only, Co-train, Standard OT, MMD (one config,
    only ``--policy.alignment`` and the human dataset differ).
-3. ``lerobot-egobridge eval-pusht`` of each checkpoint with the triangle pusher in three settings
-   (white/original, purple/original, purple/mirrored) on the paper's seed protocol.
+3. The paper's seed protocol (what ``lerobot-egobridge eval-pusht`` runs) for each checkpoint with
+   the triangle pusher in three settings (white/original, purple/original, purple/mirrored).
 4. ``results.json``, ``results.md`` (the paper's table layout, the paper's numbers beside ours, the
    scale and steps used) and ``results.png`` (bar plot).
 
@@ -105,13 +105,19 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
 
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
+    """Protocol evaluation of one checkpoint, in this process (what ``eval-pusht`` runs, minus a start-up)."""
+    from lerobot_egobridge.envs.eval_protocol import evaluate_policy, protocol_seeds
+    from lerobot_egobridge.envs.pusht_config import EgoBridgePushtEnv
+
     background, t_shape = SETTINGS[setting]
     report = out / "eval" / f"{method.lower().replace(' ', '_')}__{background}_{t_shape}.json"
     if not report.is_file():
+        print(f"evaluating {method} on triangle/{background}/{t_shape} ({scale.n_seeds} seeds)", flush=True)
+        env = EgoBridgePushtEnv(pusher="triangle", background=background, t_shape=t_shape,
+                                episode_length=scale.episode_length)
+        result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(10, scale.n_seeds))
         report.parent.mkdir(parents=True, exist_ok=True)
-        run([str(BIN / "lerobot-egobridge"), "eval-pusht", "--policy-path", str(ckpt), "--pusher", "triangle",
-             "--background", background, "--t-shape", t_shape, "--n-seeds", str(scale.n_seeds),
-             "--episode-length", str(scale.episode_length), "--out", str(report)], report.with_suffix(".log"))
+        report.write_text(json.dumps({"policy_path": str(ckpt), "env": [background, t_shape], **result.to_dict()}))
     return json.loads(report.read_text())
 
 

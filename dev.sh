@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One entry point for a fresh machine:  ./dev.sh demo | ./dev.sh test [pytest args]
+# One entry point for a fresh machine:  ./dev.sh demo [study args] | ./dev.sh test [pytest args]
 # Creates .venv/ (Python >= 3.12, found under pyenv when `python3` is older) on first use.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -19,11 +19,13 @@ find_python() {
 }
 
 system_packages() {
-  # Headless MuJoCo rendering needs an OpenGL library (OSMesa or EGL).
-  if ! ldconfig -p 2>/dev/null | grep -q 'libOSMesa\|libEGL.so'; then
+  # Headless MuJoCo rendering on CPU uses OSMesa (MUJOCO_GL=osmesa; on a GPU host use egl).
+  if ! ldconfig -p 2>/dev/null | grep -q 'libOSMesa'; then
     if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
       (apt-get update -qq && apt-get install -y -qq libosmesa6 libegl1 libgl1 >/dev/null) \
-        || echo "dev.sh: could not install libosmesa6/libegl1; MuJoCo rendering tests will skip" >&2
+        || echo "dev.sh: could not install libosmesa6; MuJoCo rendering tests will skip" >&2
+    else
+      echo "dev.sh: no libOSMesa; run 'sudo apt-get install libosmesa6' for headless MuJoCo rendering" >&2
     fi
   fi
 }
@@ -40,9 +42,10 @@ setup() {
   fi
 }
 
+export MUJOCO_GL=${MUJOCO_GL:-osmesa}
 cmd=${1:-help}; shift || true
 case "$cmd" in
-  demo) setup; exec .venv/bin/lerobot-egobridge demo "$@" ;;
+  demo) setup; exec .venv/bin/python examples/pusht_sim/run_study.py --scale smoke "$@" ;;
   test) setup; exec .venv/bin/python -m pytest -q -ra "$@" ;;
   setup) setup ;;
   *) echo "usage: ./dev.sh demo | test [pytest args] | setup" >&2; exit 2 ;;

@@ -37,7 +37,7 @@ setup() {
   if [ ! -f .venv/.installed ] || [ pyproject.toml -nt .venv/.installed ]; then
     system_packages
     .venv/bin/python -m pip install -q --upgrade pip
-    .venv/bin/python -m pip install -q -e ".[test]"
+    .venv/bin/python -m pip install -q -e ".[test,aria]"
     touch .venv/.installed
   fi
 }

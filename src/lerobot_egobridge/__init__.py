@@ -1,12 +1,14 @@
 """EgoBridge for LeRobot.
 
 Importing this package (LeRobot does it through the ``lerobot_policy_egobridge``
-plugin module) registers the ``egobridge`` policy config, the plugin's env configs and
-gymnasium ids, and the co-training hook into ``lerobot-train``. Only light config
-modules are imported here: every LeRobot CLI imports plugins at start-up.
+plugin module) registers the ``egobridge`` policy config, the plugin's env configs
+(``egobridge_pusht``, ``egobridge_viperx``) and gymnasium ids, and the co-training hook
+into ``lerobot-train``. Only light config modules are imported here: every LeRobot CLI
+imports plugins at start-up.
 """
 
 from lerobot_egobridge.cotrain.train_hook import install as _install_train_hook
+from lerobot_egobridge.envs import pusht_config, viperx_config  # noqa: F401  (registration)
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
 
 __version__ = "0.1.0"

@@ -14,6 +14,13 @@ import sys
 
 VERB_MODULES: tuple[str, ...] = (
     "lerobot_egobridge.synthetic_demo",
+    "lerobot_egobridge.collect_pusht",
+    "lerobot_egobridge.eval_pusht",
+    "lerobot_egobridge.convert.cli_aria",
+    "lerobot_egobridge.convert.cli_samples",
+    "lerobot_egobridge.convert.cli_viperx",
+    "lerobot_egobridge.hub",
+    "lerobot_egobridge.collect_viperx",
 )
 
 

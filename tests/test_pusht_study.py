@@ -1,0 +1,42 @@
+"""The Push-T study at smoke scale (the README's main job), then stock lerobot-eval on its checkpoint."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from conftest import REPO, run_cli
+
+pytestmark = pytest.mark.slow
+
+
+def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_path):
+    result = run_cli([sys.executable, str(REPO / "examples/pusht_sim/run_study.py"), "--scale", "smoke",
+                      "--out", str(tmp_path), "--workers", "2"], timeout=1500)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    out = tmp_path / "smoke"
+    summary = json.loads((out / "results.json").read_text())
+    methods = ["EgoBridge", "Target Only", "Cotrain", "Standard OT", "MMD"]
+    settings = ["In-distribution", "Purple Bg", "Purple Bg + Mirrored T"]
+    assert list(summary["ours"]) == methods
+    for method in methods:
+        assert list(summary["ours"][method]) == settings
+        for cell in summary["ours"][method].values():
+            assert cell["n_episodes"] == 2 and 0.0 <= cell["mean_reward"] <= 1.0 and 0.0 <= cell["success_rate"] <= 1.0
+    assert summary["paper"]["EgoBridge"]["In-distribution"]["mean_reward"] == 0.7605
+    table = (out / "results.md").read_text()
+    assert table.count("\n| ") == 6 and "(paper 0.7605 \\| 53.00%)" in table
+    assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the human-co-trained runs saw the human dataset, target-only did not
+    assert "egobridge co-training" in (out / "train_egobridge.log").read_text()
+    assert "egobridge co-training" not in (out / "train_target_only.log").read_text()
+
+    ckpt = out / "train/egobridge/checkpoints/last/pretrained_model"
+    evaluated = run_cli(["lerobot-eval", f"--policy.path={ckpt}", "--env.type=egobridge_pusht", "--env.pusher=triangle",
+                         "--env.episode_length=10", "--eval.n_episodes=2", "--eval.batch_size=2",
+                         "--eval.use_async_envs=false", "--policy.device=cpu", f"--output_dir={tmp_path / 'eval'}"])
+    assert evaluated.returncode == 0, evaluated.stderr[-4000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 2

@@ -1,0 +1,40 @@
+"""The `lerobot-egobridge` entry point: every verb registers, errors are one line with exit 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from lerobot_egobridge import cli
+from lerobot_egobridge.synthetic_demo import markdown_table, parse_step_logs
+
+VERBS = {"demo", "collect-pusht", "collect-pusht-mixture", "eval-pusht", "convert-aria", "make-sample",
+         "convert-viperx", "push", "collect-viperx"}
+
+
+def test_every_verb_is_registered():
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.dest == "verb")
+    assert set(sub.choices) == VERBS
+
+
+def test_cli_error_is_one_line_and_exit_2(tmp_path, capsys):
+    code = cli.main(["demo", "--config-path", str(tmp_path / "missing.json")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err == f"lerobot-egobridge demo: error: {tmp_path / 'missing.json'}: train preset not found"
+
+
+def test_demo_table_reads_lerobot_train_log_lines():
+    line = ("INFO 2026-12-12 07:48:49 ot_train.py:641 step:2 smpl:8 ep:0 epch:0.11 loss:24.473 grdn:826.358 "
+            "lr:5.0e-05 robot_bc:1.763 align_loss:31.758 pair_agreement:0.250 human_bc:0.480 latent_w2:6.851")
+    rows = parse_step_logs(f"noise\n{line}\nmore noise")
+    assert rows == [{"step": "2", "smpl": "8", "ep": "0", "epch": "0.11", "loss": "24.473", "grdn": "826.358",
+                     "lr": "5.0e-05", "robot_bc": "1.763", "align_loss": "31.758", "pair_agreement": "0.250",
+                     "human_bc": "0.480", "latent_w2": "6.851"}]
+    assert markdown_table(rows).splitlines()[2] == "| 2 | 24.473 | 1.763 | 0.480 | 31.758 | 6.851 | 0.250 |"
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["push", "--help"]])
+def test_help_exits_cleanly(argv):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    assert exc.value.code == 0

@@ -19,8 +19,8 @@ from lerobot_egobridge.alignment import (
 )
 from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
-from lerobot_egobridge.policy.ema import EMA
 from lerobot_egobridge.policy.diffusion_backbone import DiffusionBackbone, diffusion_config
+from lerobot_egobridge.policy.ema import EMA
 from lerobot_egobridge.policy.transformer import EgoBridgeTransformer, load_resnet18_weights
 
 
@@ -68,13 +68,13 @@ class EgoBridgePolicy(PreTrainedPolicy):
         """The EMA weights when there are any (evaluation), else the trained ones."""
         return self.ema.average if self.ema is not None else self.model
 
-    def encode_robot(self, batch: dict[str, Tensor]) -> Tensor:
-        """z_R: (B, M, d) for the transformer, (B, global_cond_dim) for diffusion."""
+    def encode_robot(self, batch: dict[str, Tensor], model=None) -> Tensor:
+        """z_R: (B, M, d) for the transformer, (B, global_cond_dim) for diffusion (``model``: the
+        trained network by default, or its EMA copy)."""
+        model = model if model is not None else self.model
         if self._is_diffusion:
-            return self.model.encode([batch[self.ego_camera]], batch[OBS_STATE])
-        return self.model.encode_robot(
-            batch[self.ego_camera], batch.get(OBS_STATE), [batch[key] for key in self.wrist_cameras]
-        )
+            return model.encode([batch[self.ego_camera]], batch[OBS_STATE])
+        return model.encode_robot(batch[self.ego_camera], batch.get(OBS_STATE), [batch[k] for k in self.wrist_cameras])
 
     def encode_human(self, batch: dict[str, Tensor]) -> Tensor:
         """z_H through the same shared encoder (the human has only the ego camera)."""
@@ -98,10 +98,8 @@ class EgoBridgePolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         model = self._acting_model
-        if self._is_diffusion:
-            return model.sample(model.encode([batch[self.ego_camera]], batch[OBS_STATE]))
-        z = model.encode_robot(batch[self.ego_camera], batch.get(OBS_STATE), [batch[k] for k in self.wrist_cameras])
-        return model.decode(z)
+        z = self.encode_robot(batch, model)
+        return model.sample(z) if self._is_diffusion else model.decode(z)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

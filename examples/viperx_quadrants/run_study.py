@@ -1,0 +1,343 @@
+"""The paper's behaviour-generalisation study (drawer task) on the simulated bimanual ViperX rig.
+
+    python examples/viperx_quadrants/run_study.py --scale smoke|cpu --out outputs/viperx_study
+
+1. ``lerobot-egobridge collect-viperx --task quadrants``: robot demos of quadrants 0, 1, 2 only;
+   human demos (floating hands, ego camera only) of all four quadrants, from the scripted experts.
+2. ``lerobot-train`` three times with one config (``configs/policy/egobridge_tiny.json``):
+   EgoBridge (``--policy.alignment=joint_ot`` + human data), Co-train (``none`` + human data) and
+   Target-only (``none``, no ``--policy.human_repo_id``).
+3. In-process evaluation of each checkpoint on ``--env.type=egobridge_viperx`` (robot embodiment)
+   with lerobot-eval's own ``rollout``: success rate (``info["is_success"]`` at any step) over
+   protocol seeds in the held-out quadrant 3, and in the seen quadrants 0-2 for contrast.
+4. ``results.json``, ``results.md`` (table, the paper's real-robot drawer numbers beside ours,
+   the scale used) and ``results.png`` (bar plot).
+
+Every step is skipped when its output already exists, so an interrupted study resumes.
+
+Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset,
+2 training steps, 1 short evaluation episode), not a result; ``cpu`` is the largest study that
+fits in about 40 minutes on a shared 2-core CPU, far below the paper's sizes (144 robot demos,
+1 h of human data, 100k steps), so expect success rates near zero.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+PRESET = REPO / "configs" / "policy" / "egobridge_tiny.json"
+ROBOT_QUADRANTS = (0, 1, 2)
+HUMAN_QUADRANTS = (0, 1, 2, 3)
+HELD_OUT = 3
+
+
+@dataclass(frozen=True)
+class Scale:
+    robot_episodes: int  # spread evenly over quadrants 0, 1, 2
+    human_episodes: int  # spread evenly over quadrants 0..3
+    height: int  # render size of every camera (native 480x640)
+    width: int
+    steps: int
+    batch_size: int
+    n_seeds_heldout: int  # evaluation episodes in quadrant 3
+    n_seeds_seen: int  # evaluation episodes in quadrants 0-2 (0: skip)
+    episode_length: int  # evaluation episode length (the expert needs about 200 steps)
+    probe_episodes: int  # held-out robot expert demos per setting for the offline action error
+
+
+SCALES = {
+    "smoke": Scale(1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1, episode_length=8,
+                   probe_episodes=1),
+    "cpu": Scale(18, 24, 48, 64, steps=300, batch_size=8, n_seeds_heldout=8, n_seeds_seen=6, episode_length=250,
+                 probe_episodes=3),
+}
+METHODS = {  # name -> (alignment, uses human data)
+    "EgoBridge": ("joint_ot", True),
+    "Co-train": ("none", True),
+    "Target Only": ("none", False),
+}
+SETTINGS = {  # column -> eval quadrants
+    "Held-out quadrant 3": (HELD_OUT,),
+    "Seen quadrants 0-2": ROBOT_QUADRANTS,
+}
+PROBE_SEED_OFFSET = 50_000  # probe demos use seeds disjoint from the training demos
+XYZ_DIMS = (0, 1, 2, 7, 8, 9)  # per-arm ee position in the 14-d cartesian action
+PAPER = {  # real-robot drawer task, table "overall-performance": Beh. Gen. SR (%)
+    "EgoBridge": 33.0,
+    "Co-train": 0.0,
+    "Target Only": 0.0,  # "Robot-only BC"
+}
+
+
+def slug(name: str) -> str:
+    return name.lower().replace(" ", "_").replace("-", "")
+
+
+THREADS = {"n": 1}  # torch intra-op threads of every step (--threads)
+
+
+def _env() -> dict:
+    return {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa"),
+            "OMP_NUM_THREADS": str(THREADS["n"]), "MKL_NUM_THREADS": str(THREADS["n"])}
+
+
+def run(cmd: list[str], log: Path) -> float:
+    """Run one step of the study; its output goes to a log file, a failure stops the study."""
+    print("$", " ".join(cmd), flush=True)
+    start = time.time()
+    with log.open("w") as f:
+        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=_env(), cwd=REPO).returncode
+    if code != 0:
+        sys.exit(f"study step failed (exit {code}); see {log}")
+    return time.time() - start
+
+
+def probe_name(setting: str) -> str:
+    return "probe_q" + "".join(map(str, SETTINGS[setting]))
+
+
+def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]:
+    """Robot (quadrants 0-2) and human (0-3) demos; both collections run at once when workers > 1."""
+    data = out / "data"
+    data.mkdir(parents=True, exist_ok=True)
+    jobs = {  # dataset -> (embodiment, episodes, quadrants, first seed)
+        "robot": ("robot", scale.robot_episodes, ROBOT_QUADRANTS, seed),
+        "human": ("human", scale.human_episodes, HUMAN_QUADRANTS, seed),
+    }
+    for setting, quadrants in SETTINGS.items():  # robot demos never trained on, for the offline action error
+        jobs[probe_name(setting)] = ("robot", scale.probe_episodes, quadrants, seed + PROBE_SEED_OFFSET)
+    pending = []
+    for name, (embodiment, episodes, quadrants, first_seed) in jobs.items():
+        if (data / name).is_dir():
+            continue
+        cmd = [
+            str(BIN / "lerobot-egobridge"), "collect-viperx", "--task", "quadrants", "--embodiment", embodiment,
+            "--quadrants", ",".join(map(str, quadrants)), "--episodes", str(episodes),
+            "--out", str(data / name), "--repo-id", f"local/viperx_{name}",
+            "--height", str(scale.height), "--width", str(scale.width), "--seed", str(first_seed),
+        ]
+        pending.append((cmd, out / f"collect_{name}.log"))
+    while pending:  # at most `workers` collections at once
+        batch, pending = pending[: max(1, workers)], pending[max(1, workers) :]
+        procs = []
+        for cmd, log in batch:
+            print("$", " ".join(cmd), flush=True)
+            procs.append((subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, env=_env(),
+                                           cwd=REPO), log))
+        for proc, log in procs:
+            if proc.wait() != 0:
+                sys.exit(f"study step failed (exit {proc.returncode}); see {log}")
+    return {e: data / e for e in jobs}
+
+
+def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int) -> tuple[Path, dict]:
+    alignment, with_human = METHODS[method]
+    run_dir = out / "train" / slug(method)
+    ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
+    log = out / f"train_{slug(method)}.log"
+    timing = out / "train" / f"{slug(method)}.time.json"
+    if not ckpt.is_dir():
+        cmd = [
+            str(BIN / "lerobot-train"), f"--config_path={PRESET}",
+            "--dataset.repo_id=local/viperx_robot", f"--dataset.root={data['robot']}",
+            f"--policy.alignment={alignment}", f"--steps={scale.steps}", f"--save_freq={scale.steps}",
+            f"--log_freq={max(1, scale.steps // 30)}", f"--batch_size={scale.batch_size}", f"--seed={seed}",
+            f"--output_dir={run_dir}",
+        ]
+        if with_human:
+            cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
+        run_dir.parent.mkdir(parents=True, exist_ok=True)
+        wall = run(cmd, log)
+        timing.write_text(json.dumps({"wall_s": round(wall, 1), "command": cmd}))
+    info = json.loads(timing.read_text()) if timing.is_file() else {}
+    # the last logged training losses, as lerobot-train printed them
+    last = [line for line in log.read_text().splitlines() if " step:" in line and " loss:" in line] if log.is_file() else []
+    losses = dict(re.findall(r"(loss|robot_bc|human_bc|align_loss|latent_w2):([-0-9.e+]+)", last[-1])) if last else {}
+    return ckpt, {"train_wall_s": info.get("wall_s"), "final_log": {k: float(v) for k, v in losses.items()}}
+
+
+def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict | None:
+    """Success rate of one checkpoint in one quadrant set, in this process (lerobot-eval's rollout)."""
+    from lerobot_egobridge.envs.eval_protocol import evaluate_policy, protocol_seeds
+    from lerobot_egobridge.envs.viperx_config import EgoBridgeViperXEnv
+
+    n = scale.n_seeds_heldout if setting.startswith("Held-out") else scale.n_seeds_seen
+    if n == 0:
+        return None
+    quadrants = SETTINGS[setting]
+    report = out / "eval" / f"{slug(method)}__q{''.join(map(str, quadrants))}.json"
+    if not report.is_file():
+        print(f"evaluating {method} in quadrants {quadrants} ({n} seeds, {scale.episode_length} steps)", flush=True)
+        env_cfg = EgoBridgeViperXEnv(quadrants=list(quadrants), observation_height=scale.height,
+                                     observation_width=scale.width, episode_length=scale.episode_length)
+        start = time.time()
+        result = evaluate_policy(str(ckpt), env_cfg, protocol_seeds(n), batch_size=n)
+        episodes = asdict(result)
+        cell = {
+            "n_episodes": len(result.seeds),
+            # reward is 1.0 exactly on the steps where info["is_success"] holds
+            "success_rate": float(sum(result.successes_95) / len(result.seeds)),
+            "mean_steps": float(sum(result.steps) / len(result.steps)),
+            "quadrants": list(quadrants),
+            "eval_wall_s": round(time.time() - start, 1),
+        }
+        report.parent.mkdir(parents=True, exist_ok=True)
+        report.write_text(json.dumps({"policy_path": str(ckpt), **cell, "episodes": episodes}))
+    full = json.loads(report.read_text())
+    return {k: full[k] for k in ("n_episodes", "success_rate", "mean_steps", "quadrants", "eval_wall_s")}
+
+
+def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, setting: str) -> dict:
+    """Offline: the policy's first predicted action on robot expert demos it never saw, against the expert's
+    action; mean end-effector xyz distance per arm (cm). Informative where success rates are all zero."""
+    report = out / "eval" / f"{slug(method)}__{probe_name(setting)}_action_error.json"
+    if not report.is_file():
+        import torch
+        from lerobot.configs.policies import PreTrainedConfig
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+        from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+        import lerobot_egobridge  # noqa: F401  (registers the policy type)
+
+        name = probe_name(setting)
+        dataset = LeRobotDataset(f"local/viperx_{name}", root=data[name])
+        cfg = PreTrainedConfig.from_pretrained(str(ckpt))
+        cfg.pretrained_path, cfg.device = str(ckpt), "cpu"
+        policy = make_policy(cfg=cfg, ds_meta=dataset.meta)
+        policy.eval()
+        pre, post = make_pre_post_processors(policy_cfg=cfg, pretrained_path=str(ckpt),
+                                             preprocessor_overrides={"device_processor": {"device": "cpu"}})
+        dims = list(XYZ_DIMS)
+        errors = []
+        indices = list(range(0, len(dataset), 2))
+        for start in range(0, len(indices), 32):
+            items = [dataset[i] for i in indices[start : start + 32]]
+            obs = {k: torch.stack([it[k] for it in items]) for k in items[0] if k.startswith("observation.")}
+            obs["task"] = [it["task"] for it in items]
+            with torch.no_grad():
+                predicted = post(policy.predict_action_chunk(pre(obs))[:, 0])
+            expert = torch.stack([it["action"] for it in items])
+            diff = (predicted[:, dims] - expert[:, dims]).reshape(len(items), 2, 3)
+            errors.append(diff.norm(dim=-1).mean(dim=-1))
+        errors = torch.cat(errors)
+        report.parent.mkdir(parents=True, exist_ok=True)
+        report.write_text(json.dumps({"policy_path": str(ckpt), "dataset": str(data[name]),
+                                      "n_frames": len(errors), "n_episodes": dataset.num_episodes,
+                                      "xyz_error_cm": 100 * float(errors.mean())}))
+    full = json.loads(report.read_text())
+    return {k: full[k] for k in ("n_frames", "n_episodes", "xyz_error_cm")}
+
+
+def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
+    lines = [
+        f"# ViperX quadrant (behaviour generalisation) study, scale `{scale_name}`",
+        "",
+        f"Ours: {scale.robot_episodes} robot demos (quadrants 0-2) + {scale.human_episodes} human demos "
+        f"(quadrants 0-3) at {scale.height}x{scale.width}, preset `egobridge_tiny`, {scale.steps} training steps "
+        f"at batch {scale.batch_size}, episodes of {scale.episode_length} steps, success = `info[\"is_success\"]` "
+        f"at any step; xyz err = offline mean per-arm end-effector distance (cm) between the first predicted "
+        f"action and the expert's on {scale.probe_episodes} unseen robot demos per setting, every 2nd frame. "
+        f"Total wall time {summary['wall_s']} s. Paper: real-robot drawer task, 'Beh. Gen.' SR "
+        "(144 robot demos, 1 h human data, 100k steps) - a reference, not a like-for-like number.",
+        "",
+        "| Method | " + " | ".join(f"{s} SR (n)" for s in SETTINGS) + " | "
+        + " | ".join(f"{s} xyz err (cm)" for s in SETTINGS) + " | Paper Beh. Gen. SR | Train wall (s) |",
+        "|---|" + "---|" * (2 * len(SETTINGS) + 2),
+    ]
+    for method in METHODS:
+        row = summary["ours"][method]
+        cells = []
+        for setting in SETTINGS:
+            cell = row[setting]
+            cells.append("-" if cell is None else f"{100 * cell['success_rate']:.1f}% ({cell['n_episodes']})")
+        for setting in SETTINGS:
+            cells.append(f"{summary['action_error'][method][setting]['xyz_error_cm']:.2f}")
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {PAPER[method]:.0f}% | "
+                     f"{summary['training'][method]['train_wall_s']} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(summary: dict, path: Path, scale_name: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    x = np.arange(len(SETTINGS))
+    width = 0.8 / len(METHODS)
+    for i, method in enumerate(METHODS):
+        values = [(summary["ours"][method][s] or {}).get("success_rate", 0.0) for s in SETTINGS]
+        bars = ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
+        ax.bar_label(bars, labels=[f"{100 * v:.0f}%" for v in values], fontsize=7)
+    ax.set_xticks(x, list(SETTINGS), fontsize=9)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("success rate")
+    ax.set_title(f"ViperX quadrants: robot demos q0-2, human q0-3 (scale {scale_name})")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scale", choices=list(SCALES), default="smoke")
+    parser.add_argument("--out", type=Path, default=Path("outputs/viperx_study"))
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help="> 1: collect the robot and human demos at once")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads per step (1 is fastest on a small shared CPU: more threads only contend)")
+    parser.add_argument("--seed", type=int, default=1000, help="training seed")
+    parser.add_argument("--data-seed", type=int, default=10000, help="first demo seed (eval seeds are 101..9999)")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported by the evaluation
+    THREADS["n"] = args.threads
+    import torch
+
+    torch.set_num_threads(args.threads)
+    scale = SCALES[args.scale]
+    out = args.out / args.scale
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.time()
+    data = collect(out, scale, args.workers, args.data_seed)
+    results: dict[str, dict] = {}
+    training: dict[str, dict] = {}
+    errors: dict[str, dict] = {}
+    for method in METHODS:
+        ckpt, training[method] = train(out, data, scale, method, args.seed)
+        results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
+        errors[method] = {setting: action_error(out, ckpt, data, method, setting) for setting in SETTINGS}
+    summary = {
+        "scale": args.scale,
+        "settings": asdict(scale),
+        "robot_quadrants": list(ROBOT_QUADRANTS),
+        "human_quadrants": list(HUMAN_QUADRANTS),
+        "held_out_quadrant": HELD_OUT,
+        "wall_s": round(time.time() - start, 1),  # this invocation (a resumed run counts only its own part)
+        "ours": results,
+        "action_error": errors,
+        "training": training,
+        "paper": {m: {"behaviour_generalisation_sr": v / 100} for m, v in PAPER.items()},
+    }
+    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    (out / "results.md").write_text(markdown(summary, args.scale, scale))
+    plot(summary, out / "results.png", args.scale)
+    print((out / "results.md").read_text())
+    print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'} in {summary['wall_s']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

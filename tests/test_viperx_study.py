@@ -1,0 +1,72 @@
+"""The ViperX quadrant (behaviour generalisation) study at smoke scale: files, JSON layout, resumability."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, run_cli
+
+pytestmark = pytest.mark.slow
+
+METHODS = ["EgoBridge", "Co-train", "Target Only"]
+SETTINGS = ["Held-out quadrant 3", "Seen quadrants 0-2"]
+
+
+def check_smoke_outputs(out: Path) -> None:
+    summary = json.loads((out / "results.json").read_text())
+    assert summary["scale"] == "smoke"
+    assert summary["robot_quadrants"] == [0, 1, 2] and summary["human_quadrants"] == [0, 1, 2, 3]
+    assert summary["held_out_quadrant"] == 3
+    assert list(summary["ours"]) == METHODS and list(summary["action_error"]) == METHODS
+    for method in METHODS:
+        assert list(summary["ours"][method]) == SETTINGS
+        for setting, quadrants in zip(SETTINGS, ([3], [0, 1, 2])):
+            cell = summary["ours"][method][setting]
+            assert cell["n_episodes"] == 1 and 0.0 <= cell["success_rate"] <= 1.0 and cell["quadrants"] == quadrants
+            assert 1 <= cell["mean_steps"] <= summary["settings"]["episode_length"]
+            error = summary["action_error"][method][setting]
+            assert error["n_episodes"] == 1 and error["n_frames"] > 0 and error["xyz_error_cm"] >= 0.0
+        assert summary["training"][method]["train_wall_s"] > 0
+        assert "robot_bc" in summary["training"][method]["final_log"]
+    table = (out / "results.md").read_text()
+    assert table.count("\n| ") == 1 + len(METHODS)  # header + one row per method
+    assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the two co-trained runs saw the human dataset, target-only did not; only EgoBridge aligned
+    assert "egobridge co-training" in (out / "train_egobridge.log").read_text()
+    assert "egobridge co-training" in (out / "train_cotrain.log").read_text()
+    assert "egobridge co-training" not in (out / "train_target_only.log").read_text()
+    assert "align_loss" in summary["training"]["EgoBridge"]["final_log"]
+    assert "align_loss" not in summary["training"]["Co-train"]["final_log"]
+    # no robot training demo is in the held-out quadrant; the probe demos are in theirs
+    import pandas as pd
+
+    def tasks(name: str) -> set[str]:
+        return set(pd.read_parquet(out / "data" / name / "meta" / "tasks.parquet").index)
+
+    assert tasks("robot") and not any(t.endswith("/q3") for t in tasks("robot"))
+    assert tasks("probe_q3") == {"quadrants/robot/q3"}
+    assert all(t.startswith("quadrants/human/") for t in tasks("human"))
+    for ckpt in (out / "train").glob("*/checkpoints/last/pretrained_model"):
+        assert (ckpt / "config.json").is_file()
+
+
+def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
+    cmd = [sys.executable, str(REPO / "examples/viperx_quadrants/run_study.py"), "--scale", "smoke",
+           "--out", str(tmp_path)]
+    result = run_cli(cmd, timeout=1200)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    out = tmp_path / "smoke"
+    check_smoke_outputs(out)
+    assert len(list((out / "train").glob("*/checkpoints/last/pretrained_model"))) == 3
+
+    # a second run finds every step done: nothing is collected, trained or evaluated again
+    stamps = {p: p.stat().st_mtime for p in (out / "eval").glob("*.json")}
+    again = run_cli(cmd, timeout=600)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert "$ " not in again.stdout and "evaluating" not in again.stdout
+    assert {p: p.stat().st_mtime for p in (out / "eval").glob("*.json")} == stamps
+    check_smoke_outputs(out)

@@ -13,10 +13,21 @@ pytestmark = pytest.mark.slow
 
 
 def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_path):
-    result = run_cli([sys.executable, str(REPO / "examples/pusht_sim/run_study.py"), "--scale", "smoke",
-                      "--out", str(tmp_path), "--workers", "2"], timeout=1500)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    study = [sys.executable, str(REPO / "examples/pusht_sim/run_study.py"), "--scale", "smoke",
+             "--out", str(tmp_path), "--workers", "2"]
     out = tmp_path / "smoke"
+    wrong = run_cli(study + ["--methods", "EgoBridge,Nope"])
+    assert wrong.returncode == 2 and "unknown method(s) ['Nope']" in wrong.stderr and not out.exists()
+    # a subset first (how two processes share two cores): its results, no table yet
+    part = run_cli(study + ["--methods", "Target Only"], timeout=1500)
+    assert part.returncode == 0, part.stdout[-3000:] + part.stderr[-3000:]
+    assert "rerun without --methods" in part.stdout and not (out / "results.json").exists()
+    assert [p.name for p in (out / "train").iterdir()] == ["target_only"]
+    assert len(list((out / "eval").glob("target_only__*.json"))) == 3
+
+    result = run_cli(study, timeout=1500)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert "train/target_only" not in result.stdout  # found done, not trained again
     summary = json.loads((out / "results.json").read_text())
     methods = ["EgoBridge", "Target Only", "Cotrain", "Standard OT", "MMD"]
     settings = ["In-distribution", "Purple Bg", "Purple Bg + Mirrored T"]

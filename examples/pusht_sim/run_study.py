@@ -172,16 +172,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("outputs/pusht_study"))
     parser.add_argument("--workers", type=int, default=min(4, os.cpu_count() or 1))
     parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--methods", type=lambda s: s.split(","), default=list(METHODS),
+                        help="comma-separated subset to train and evaluate (e.g. to run two study processes side by "
+                             "side on two cores); the table is written once every method has its results")
     args = parser.parse_args(argv)
+    unknown = sorted(set(args.methods) - set(METHODS))
+    if unknown:
+        parser.error(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
     start = time.time()
     data = collect(out, scale, args.workers)
     results: dict[str, dict] = {}
-    for method in METHODS:
+    for method in args.methods:
         ckpt = train(out, data, scale, method, args.seed)
         results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
+    if set(results) != set(METHODS):
+        print(f"done: {', '.join(results)}; rerun without --methods for the full table", flush=True)
+        return 0
+    results = {method: results[method] for method in METHODS}
     summary = {
         "scale": args.scale,
         "settings": asdict(scale),

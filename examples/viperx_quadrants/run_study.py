@@ -247,7 +247,7 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         f"at batch {scale.batch_size}, episodes of {scale.episode_length} steps, success = `info[\"is_success\"]` "
         f"at any step; xyz err = offline mean per-arm end-effector distance (cm) between the first predicted "
         f"action and the expert's on {scale.probe_episodes} unseen robot demos per setting, every 2nd frame. "
-        f"Total wall time {summary['wall_s']} s. Paper: real-robot drawer task, 'Beh. Gen.' SR "
+        f"Wall time of this invocation {summary['wall_s']} s (steps found done are skipped). Paper: real-robot drawer task, 'Beh. Gen.' SR "
         "(144 robot demos, 1 h human data, 100k steps) - a reference, not a like-for-like number.",
         "",
         "| Method | " + " | ".join(f"{s} SR (n)" for s in SETTINGS) + " | "
@@ -268,24 +268,30 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
 
 
 def plot(summary: dict, path: Path, scale_name: str) -> None:
+    """Success rate per setting, and beside it the offline xyz error (what separates methods at CPU scale)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     x = np.arange(len(SETTINGS))
     width = 0.8 / len(METHODS)
-    for i, method in enumerate(METHODS):
-        values = [(summary["ours"][method][s] or {}).get("success_rate", 0.0) for s in SETTINGS]
-        bars = ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
-        ax.bar_label(bars, labels=[f"{100 * v:.0f}%" for v in values], fontsize=7)
-    ax.set_xticks(x, list(SETTINGS), fontsize=9)
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("success rate")
-    ax.set_title(f"ViperX quadrants: robot demos q0-2, human q0-3 (scale {scale_name})")
-    ax.legend(fontsize=8)
+    panels = (
+        (axes[0], "success rate", lambda m, s: (summary["ours"][m][s] or {}).get("success_rate", 0.0), "{:.0%}"),
+        (axes[1], "first-action xyz error (cm)", lambda m, s: summary["action_error"][m][s]["xyz_error_cm"], "{:.1f}"),
+    )
+    for ax, label, value, fmt in panels:
+        for i, method in enumerate(METHODS):
+            values = [value(method, s) for s in SETTINGS]
+            bars = ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
+            ax.bar_label(bars, labels=[fmt.format(v) for v in values], fontsize=7)
+        ax.set_xticks(x, list(SETTINGS), fontsize=9)
+        ax.set_ylabel(label)
+    axes[0].set_ylim(0, 1)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"ViperX quadrants: robot demos q0-2, human q0-3 (scale {scale_name})")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

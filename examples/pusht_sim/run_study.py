@@ -145,6 +145,7 @@ def markdown(results: dict, scale_name: str, scale: Scale) -> str:
 
 
 def plot(results: dict, path: Path, scale_name: str) -> None:
+    """Bars are ours; a black tick over each bar marks the paper's value for that cell."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -157,13 +158,17 @@ def plot(results: dict, path: Path, scale_name: str) -> None:
     for ax, metric, label in ((axes[0], "mean_reward", "Mean Reward"), (axes[1], "success_rate", "SR (> 0.9)")):
         for i, method in enumerate(METHODS):
             values = [results[method][s][metric] for s in SETTINGS]
-            ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
+            at = x + (i - len(METHODS) / 2 + 0.5) * width
+            ax.bar(at, values, width, label=method)
+            paper = [v[0] if metric == "mean_reward" else v[1] / 100 for v in PAPER[method]]
+            ax.scatter(at, paper, marker="_", s=120, color="black", label="paper" if i == 0 else None, zorder=3)
         ax.set_xticks(x, list(SETTINGS), fontsize=8)
         ax.set_ylim(0, 1)
         ax.set_title(f"{label} (scale {scale_name})")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:

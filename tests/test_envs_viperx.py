@@ -9,6 +9,7 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")  # before anything imports mujoco
 import numpy as np
 import pytest
 
+from lerobot_egobridge.collect_viperx import DEFAULT_SEED
 from lerobot_egobridge.envs.viperx_env import HAND_PINCH, HAND_START, SIDES, ViperXEnv
 from lerobot_egobridge.envs.viperx_experts import run_expert_episode
 from lerobot_egobridge.envs.viperx_scene import BASE_Y, BASE_Z, headless_gl_available, world_from_ego_cv
@@ -127,6 +128,18 @@ def test_expert_succeeds(task: str, embodiment: str, seed: int, quadrant: int | 
     assert run_expert_episode(env, seed, options)
     goal = QUADRANT_CENTERS[quadrant] if quadrant is not None else RELAY_GOAL
     assert np.all(np.abs(env.cube_position()[:2] - goal) < 0.05)
+
+
+@pytest.mark.parametrize(("task", "embodiment"), [("quadrants", "robot"), ("quadrants", "human"),
+                                                  ("relay", "robot"), ("relay", "human")])
+def test_expert_succeeds_on_at_least_18_of_20_demo_seeds(task: str, embodiment: str) -> None:
+    """The demos collect-viperx writes by default: seeds from DEFAULT_SEED, quadrants cycling 0..3."""
+    env = ViperXEnv(task=task, embodiment=embodiment, obs_type="state")
+    wins = [
+        run_expert_episode(env, DEFAULT_SEED + k, {"quadrant": k % 4} if task == "quadrants" else None)
+        for k in range(20)
+    ]
+    assert sum(wins) >= 18, [DEFAULT_SEED + k for k, won in enumerate(wins) if not won]
 
 
 def test_quadrant_restriction_and_seeding() -> None:

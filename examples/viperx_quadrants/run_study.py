@@ -16,9 +16,9 @@
 Every step is skipped when its output already exists, so an interrupted study resumes.
 
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset,
-2 training steps, 1 short evaluation episode), not a result; ``cpu`` is the largest study that
-fits in about 40 minutes on a shared 2-core CPU, far below the paper's sizes (144 robot demos,
-1 h of human data, 100k steps), so expect success rates near zero.
+2 training steps, 1 short evaluation episode), not a result; ``cpu`` took 25 minutes on a shared
+2-core CPU (docs/benchmarks.md), far below the paper's sizes (144 robot demos, 1 h of human data,
+100k steps), so expect success rates near zero.
 """
 
 from __future__ import annotations

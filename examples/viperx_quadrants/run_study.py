@@ -26,12 +26,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from lerobot_egobridge.collect_viperx import DEFAULT_SEED
+from lerobot_egobridge.synthetic_demo import parse_step_logs
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -50,7 +52,7 @@ class Scale:
     steps: int
     batch_size: int
     n_seeds_heldout: int  # evaluation episodes in quadrant 3
-    n_seeds_seen: int  # evaluation episodes in quadrants 0-2 (0: skip)
+    n_seeds_seen: int  # evaluation episodes in quadrants 0-2
     episode_length: int  # evaluation episode length (the expert needs about 200 steps)
     probe_episodes: int  # held-out robot expert demos per setting for the offline action error
 
@@ -71,7 +73,7 @@ SETTINGS = {  # column -> eval quadrants
     "Seen quadrants 0-2": ROBOT_QUADRANTS,
 }
 PROBE_SEED_OFFSET = 50_000  # probe demos use seeds disjoint from the training demos
-XYZ_DIMS = (0, 1, 2, 7, 8, 9)  # per-arm ee position in the 14-d cartesian action
+LOGGED = ("loss", "robot_bc", "human_bc", "align_loss", "latent_w2")  # lerobot-train log keys kept per method
 PAPER = {  # real-robot drawer task, table "overall-performance": Beh. Gen. SR (%)
     "EgoBridge": 33.0,
     "Co-train": 0.0,
@@ -83,20 +85,12 @@ def slug(name: str) -> str:
     return name.lower().replace(" ", "_").replace("-", "")
 
 
-THREADS = {"n": 1}  # torch intra-op threads of every step (--threads)
-
-
-def _env() -> dict:
-    return {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa"),
-            "OMP_NUM_THREADS": str(THREADS["n"]), "MKL_NUM_THREADS": str(THREADS["n"])}
-
-
 def run(cmd: list[str], log: Path) -> float:
     """Run one step of the study; its output goes to a log file, a failure stops the study."""
     print("$", " ".join(cmd), flush=True)
     start = time.time()
     with log.open("w") as f:
-        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=_env(), cwd=REPO).returncode
+        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
     if code != 0:
         sys.exit(f"study step failed (exit {code}); see {log}")
     return time.time() - start
@@ -132,8 +126,7 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
         procs = []
         for cmd, log in batch:
             print("$", " ".join(cmd), flush=True)
-            procs.append((subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, env=_env(),
-                                           cwd=REPO), log))
+            procs.append((subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, cwd=REPO), log))
         for proc, log in procs:
             if proc.wait() != 0:
                 sys.exit(f"study step failed (exit {proc.returncode}); see {log}")
@@ -159,21 +152,17 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
         run_dir.parent.mkdir(parents=True, exist_ok=True)
         wall = run(cmd, log)
         timing.write_text(json.dumps({"wall_s": round(wall, 1), "command": cmd}))
-    info = json.loads(timing.read_text()) if timing.is_file() else {}
-    # the last logged training losses, as lerobot-train printed them
-    last = [line for line in log.read_text().splitlines() if " step:" in line and " loss:" in line] if log.is_file() else []
-    losses = dict(re.findall(r"(loss|robot_bc|human_bc|align_loss|latent_w2):([-0-9.e+]+)", last[-1])) if last else {}
-    return ckpt, {"train_wall_s": info.get("wall_s"), "final_log": {k: float(v) for k, v in losses.items()}}
+    last = parse_step_logs(log.read_text())[-1]  # the last logged training losses, as lerobot-train printed them
+    return ckpt, {"train_wall_s": json.loads(timing.read_text())["wall_s"],
+                  "final_log": {k: float(last[k]) for k in LOGGED if k in last}}
 
 
-def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict | None:
+def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
     """Success rate of one checkpoint in one quadrant set, in this process (lerobot-eval's rollout)."""
     from lerobot_egobridge.envs.eval_protocol import evaluate_policy, protocol_seeds
     from lerobot_egobridge.envs.viperx_config import EgoBridgeViperXEnv
 
     n = scale.n_seeds_heldout if setting.startswith("Held-out") else scale.n_seeds_seen
-    if n == 0:
-        return None
     quadrants = SETTINGS[setting]
     report = out / "eval" / f"{slug(method)}__q{''.join(map(str, quadrants))}.json"
     if not report.is_file():
@@ -182,17 +171,15 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
                                      observation_width=scale.width, episode_length=scale.episode_length)
         start = time.time()
         result = evaluate_policy(str(ckpt), env_cfg, protocol_seeds(n), batch_size=n)
-        episodes = asdict(result)
         cell = {
             "n_episodes": len(result.seeds),
-            # reward is 1.0 exactly on the steps where info["is_success"] holds
-            "success_rate": float(sum(result.successes_95) / len(result.seeds)),
+            "success_rate": result.success_95,  # share of episodes with info["is_success"] at some step
             "mean_steps": float(sum(result.steps) / len(result.steps)),
             "quadrants": list(quadrants),
             "eval_wall_s": round(time.time() - start, 1),
         }
         report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(json.dumps({"policy_path": str(ckpt), **cell, "episodes": episodes}))
+        report.write_text(json.dumps({"policy_path": str(ckpt), **cell, "episodes": asdict(result)}))
     full = json.loads(report.read_text())
     return {k: full[k] for k in ("n_episodes", "success_rate", "mean_steps", "quadrants", "eval_wall_s")}
 
@@ -203,21 +190,15 @@ def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, sett
     report = out / "eval" / f"{slug(method)}__{probe_name(setting)}_action_error.json"
     if not report.is_file():
         import torch
-        from lerobot.configs.policies import PreTrainedConfig
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
-        from lerobot.policies.factory import make_policy, make_pre_post_processors
 
-        import lerobot_egobridge  # noqa: F401  (registers the policy type)
+        from lerobot_egobridge.envs.eval_protocol import load_checkpoint
 
         name = probe_name(setting)
         dataset = LeRobotDataset(f"local/viperx_{name}", root=data[name])
-        cfg = PreTrainedConfig.from_pretrained(str(ckpt))
-        cfg.pretrained_path, cfg.device = str(ckpt), "cpu"
-        policy = make_policy(cfg=cfg, ds_meta=dataset.meta)
-        policy.eval()
-        pre, post = make_pre_post_processors(policy_cfg=cfg, pretrained_path=str(ckpt),
-                                             preprocessor_overrides={"device_processor": {"device": "cpu"}})
-        dims = list(XYZ_DIMS)
+        policy, _, pre, post = load_checkpoint(str(ckpt), ds_meta=dataset.meta)
+        names = dataset.meta.features["action"]["names"]  # left_x .. left_gripper, right_x .. right_gripper
+        dims = [i for i, n in enumerate(names) if n.rsplit("_", 1)[-1] in ("x", "y", "z")]
         errors = []
         indices = list(range(0, len(dataset), 2))
         for start in range(0, len(indices), 32):
@@ -259,7 +240,7 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         cells = []
         for setting in SETTINGS:
             cell = row[setting]
-            cells.append("-" if cell is None else f"{100 * cell['success_rate']:.1f}% ({cell['n_episodes']})")
+            cells.append(f"{100 * cell['success_rate']:.1f}% ({cell['n_episodes']})")
         for setting in SETTINGS:
             cells.append(f"{summary['action_error'][method][setting]['xyz_error_cm']:.2f}")
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {PAPER[method]:.0f}% | "
@@ -279,7 +260,7 @@ def plot(summary: dict, path: Path, scale_name: str) -> None:
     x = np.arange(len(SETTINGS))
     width = 0.8 / len(METHODS)
     panels = (
-        (axes[0], "success rate", lambda m, s: (summary["ours"][m][s] or {}).get("success_rate", 0.0), "{:.0%}"),
+        (axes[0], "success rate", lambda m, s: summary["ours"][m][s]["success_rate"], "{:.0%}"),
         (axes[1], "first-action xyz error (cm)", lambda m, s: summary["action_error"][m][s]["xyz_error_cm"], "{:.1f}"),
     )
     for ax, label, value, fmt in panels:
@@ -306,10 +287,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1,
                         help="torch threads per step (1 is fastest on a small shared CPU: more threads only contend)")
     parser.add_argument("--seed", type=int, default=1000, help="training seed")
-    parser.add_argument("--data-seed", type=int, default=10000, help="first demo seed (eval seeds are 101..9999)")
+    parser.add_argument("--data-seed", type=int, default=DEFAULT_SEED,
+                        help="first demo seed (eval seeds are 101..9999)")
     args = parser.parse_args(argv)
+    # every step (the lerobot subprocesses and the in-process evaluation) inherits these
     os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported by the evaluation
-    THREADS["n"] = args.threads
+    os.environ.update(HF_HUB_OFFLINE="1", OMP_NUM_THREADS=str(args.threads), MKL_NUM_THREADS=str(args.threads))
     import torch
 
     torch.set_num_threads(args.threads)

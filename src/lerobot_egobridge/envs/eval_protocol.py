@@ -109,6 +109,27 @@ def run_actor_episodes(
     return ProtocolResult(list(map(int, seeds)), rewards, successes, steps)
 
 
+def load_checkpoint(policy_path: str, device: str = "cpu", *, env_cfg=None, ds_meta=None):
+    """A LeRobot checkpoint as lerobot-eval builds it: (policy in eval mode, its config, pre-, post-processor).
+
+    Features come from ``env_cfg`` (rollouts) or ``ds_meta`` (offline scoring on a dataset).
+    """
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    policy_cfg = PreTrainedConfig.from_pretrained(policy_path)
+    policy_cfg.pretrained_path = policy_path
+    policy_cfg.device = device
+    policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg, ds_meta=ds_meta)
+    policy.eval()
+    preprocessor, postprocessor = make_pre_post_processors(
+        policy_cfg=policy_cfg,
+        pretrained_path=policy_path,
+        preprocessor_overrides={"device_processor": {"device": device}},
+    )
+    return policy, policy_cfg, preprocessor, postprocessor
+
+
 def evaluate_policy(
     policy_path: str,
     env_cfg,
@@ -118,22 +139,11 @@ def evaluate_policy(
 ) -> ProtocolResult:
     """Evaluate a LeRobot checkpoint on the protocol seeds with lerobot-eval's own rollout."""
     import torch
-    from lerobot.configs.policies import PreTrainedConfig
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
     from lerobot.scripts.lerobot_eval import rollout
     from tqdm import tqdm
 
-    policy_cfg = PreTrainedConfig.from_pretrained(policy_path)
-    policy_cfg.pretrained_path = policy_path
-    policy_cfg.device = device
-    policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg)
-    policy.eval()
-    preprocessor, postprocessor = make_pre_post_processors(
-        policy_cfg=policy_cfg,
-        pretrained_path=policy_path,
-        preprocessor_overrides={"device_processor": {"device": device}},
-    )
+    policy, policy_cfg, preprocessor, postprocessor = load_checkpoint(policy_path, device, env_cfg=env_cfg)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
     seeds = [int(s) for s in seeds]
     batch_size = max(1, min(batch_size, len(seeds)))

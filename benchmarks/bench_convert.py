@@ -26,7 +26,7 @@ def _timed(argv: list[str]) -> float:
 
 
 def bench_aria(tmp: Path, n_frames: int, sessions: int, workers: int) -> None:
-    from lerobot_egobridge.convert.sample_aria import AriaSampleSpec, write_aria_sample
+    from lerobot_egobridge.aria.sample import AriaSampleSpec, write_aria_sample
 
     args = []
     for i in range(sessions):
@@ -56,7 +56,7 @@ def bench_aria(tmp: Path, n_frames: int, sessions: int, workers: int) -> None:
 
 
 def bench_viperx(tmp: Path, episodes: int, workers: int) -> None:
-    from lerobot_egobridge.convert.sample_viperx import write_viperx_samples
+    from lerobot_egobridge.viperx.recordings.sample import write_viperx_samples
 
     root = tmp / "vx"
     if not root.exists():
@@ -88,7 +88,7 @@ def bench_viperx(tmp: Path, episodes: int, workers: int) -> None:
 
 def bench_vrs_stage(repeats: int) -> None:
     try:
-        from lerobot_egobridge.convert.aria_vrs import VrsRgbSource
+        from lerobot_egobridge.aria.vrs import VrsRgbSource
     except ImportError:
         return
     if not SHARED_VRS.is_file():

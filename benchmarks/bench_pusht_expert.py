@@ -14,8 +14,9 @@ import time
 import numpy as np
 import torch
 
-from lerobot_egobridge.envs.eval_protocol import protocol_seeds, run_actor_episodes
-from lerobot_egobridge.envs.pusht_expert import PushTExpert
+from lerobot_egobridge.evaluation import protocol_seeds
+from lerobot_egobridge.pusht.protocol import run_actor_episodes
+from lerobot_egobridge.pusht.expert import PushTExpert
 
 CASES = ("circle/original", "circle/mirrored", "triangle/original", "triangle/mirrored")
 

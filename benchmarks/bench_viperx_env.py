@@ -17,8 +17,8 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 from tqdm import tqdm  # noqa: E402
 
-from lerobot_egobridge.envs.viperx_env import ViperXEnv  # noqa: E402
-from lerobot_egobridge.envs.viperx_experts import ViperXExpert, run_expert_episode  # noqa: E402
+from lerobot_egobridge.viperx.env import ViperXEnv  # noqa: E402
+from lerobot_egobridge.viperx.experts import ViperXExpert, run_expert_episode  # noqa: E402
 
 
 def steps_per_second(steps: int, **env_kwargs) -> float:

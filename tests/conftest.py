@@ -22,7 +22,7 @@ TINY_PRESET = REPO / "configs" / "policy" / "egobridge_tiny.json"
 @pytest.fixture(scope="session")
 def synthetic_data(tmp_path_factory) -> dict[str, Path]:
     """Robot (ego + wrist, 14-d), human (ego only, 6-d per-frame) and human with stored chunks."""
-    from lerobot_egobridge.synthetic_datasets import make_human_dataset, make_robot_dataset
+    from lerobot_egobridge.datasets.synthetic import make_human_dataset, make_robot_dataset
 
     root = tmp_path_factory.mktemp("synthetic")
     make_robot_dataset(root / "robot", "local/robot")

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
+from conftest import REPO
+
 from lerobot_egobridge import cli
-from lerobot_egobridge.synthetic_demo import markdown_table, parse_step_logs
+from lerobot_egobridge.cli.demo import markdown_table
+from lerobot_egobridge.cotrain.runs import parse_step_logs
 
 VERBS = {"demo", "collect-pusht", "collect-pusht-mixture", "eval-pusht", "convert-aria", "make-sample",
-         "convert-viperx", "push", "collect-viperx"}
+         "convert-viperx", "push", "collect-viperx", "presets"}
 
 
 def test_every_verb_is_registered():
@@ -38,3 +43,23 @@ def test_help_exits_cleanly(argv):
     with pytest.raises(SystemExit) as exc:
         cli.main(argv)
     assert exc.value.code == 0
+
+
+def test_presets_lists_every_shipped_preset_with_a_path_lerobot_train_can_read(capsys):
+    from lerobot_egobridge.presets import preset_path
+
+    assert cli.main(["presets"]) == 0
+    out = capsys.readouterr().out
+    for name in ("egobridge_tiny", "egobridge_real", "egobridge_pusht_cpu", "egobridge_pusht_paper"):
+        path = preset_path(name)
+        assert f"{name}" in out and str(path) in out
+        assert json.loads(path.read_text())["policy"]["type"] == "egobridge"
+    assert preset_path("egobridge_tiny").read_bytes() == (REPO / "configs/policy/egobridge_tiny.json").read_bytes()
+
+
+def test_unknown_preset_is_a_one_line_error_naming_the_known_ones():
+    from lerobot_egobridge.errors import EgoBridgeError
+    from lerobot_egobridge.presets import preset_path
+
+    with pytest.raises(EgoBridgeError, match="known: .*egobridge_tiny"):
+        preset_path("nope")

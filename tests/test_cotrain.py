@@ -156,7 +156,7 @@ def test_human_tensors_survive_the_preprocessor_with_human_stats(synthetic_data)
 
 
 def test_a_one_step_human_chunk_cannot_be_resampled(tmp_path, synthetic_data):
-    from lerobot_egobridge.synthetic_datasets import make_human_dataset
+    from lerobot_egobridge.datasets.synthetic import make_human_dataset
 
     make_human_dataset(tmp_path / "h1", "local/h1", episodes=1, frames=4, precomputed_chunks=1, use_videos=False)
     human = load_human_dataset("local/h1", str(tmp_path / "h1"), episodes=None, chunk_size=K, video_backend=None,

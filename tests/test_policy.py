@@ -137,7 +137,7 @@ def test_alignment_gradient_reaches_the_shared_encoder_but_not_the_head():
     policy = EgoBridgePolicy(cfg)
     batch = make_batch(cfg)
     z_h, z_r = policy.encode_human(batch), policy.encode_robot(batch)
-    align = policy._alignment(z_h, z_r, batch[human_key("action")], batch["action"][..., policy.human_dims])
+    align = policy.alignment(z_h, z_r, batch[human_key("action")], batch["action"][..., policy.human_dims])
     align.loss.backward()
     ego_grad = policy.model.ego_stem.proj.weight.grad
     assert ego_grad is not None and ego_grad.abs().sum() > 0
@@ -213,7 +213,7 @@ def test_diffusion_backbone_loss_is_lerobots_diffusion_loss_and_z_is_its_conditi
     torch.testing.assert_close(z, net._prepare_global_conditioning(stacked))
     assert z.shape == (4, 2 * 8 + 2)  # spatial-softmax keypoints (x, y) || agent state
     torch.manual_seed(7)
-    ours = policy._robot_bc(z, batch)
+    ours = policy.model.robot_bc(z, batch)
     torch.manual_seed(7)
     torch.testing.assert_close(ours, net.compute_loss(stacked))
 
@@ -258,8 +258,7 @@ def test_ema_follows_the_warmup_schedule_and_is_what_acts(tmp_path):
     obs = {k: v for k, v in make_batch(cfg, b=2, human=False).items() if k.startswith("observation")}
     policy.eval()
     chunk = policy.predict_action_chunk(obs)
-    torch.testing.assert_close(chunk, policy.ema.average.decode(policy.ema.average.encode_robot(
-        obs["observation.images.ego"], obs["observation.state"], [obs["observation.images.wrist_left"]])))
+    torch.testing.assert_close(chunk, policy.ema.average.act(policy.ema.average.encode_robot(obs)))
     policy.save_pretrained(tmp_path)
     loaded = EgoBridgePolicy.from_pretrained(tmp_path)
     torch.testing.assert_close(loaded.ema.average.head.out.weight, ema_w)

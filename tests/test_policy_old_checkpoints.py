@@ -6,7 +6,6 @@ import json
 
 import pytest
 import torch
-
 from fixtures.old_checkpoints import HERE, NAMES, act, materialize
 
 

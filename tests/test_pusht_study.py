@@ -6,7 +6,6 @@ import json
 import sys
 
 import pytest
-
 from conftest import REPO, run_cli
 
 pytestmark = pytest.mark.slow

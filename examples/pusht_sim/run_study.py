@@ -106,14 +106,14 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
     """Protocol evaluation of one checkpoint, in this process (what ``eval-pusht`` runs, minus a start-up)."""
-    from lerobot_egobridge.envs.eval_protocol import evaluate_policy, protocol_seeds
-    from lerobot_egobridge.envs.pusht_config import EgoBridgePushtEnv
+    from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds
+    from lerobot_egobridge.pusht.config import EgoBridgePushtEnvConfig
 
     background, t_shape = SETTINGS[setting]
     report = out / "eval" / f"{method.lower().replace(' ', '_')}__{background}_{t_shape}.json"
     if not report.is_file():
         print(f"evaluating {method} on triangle/{background}/{t_shape} ({scale.n_seeds} seeds)", flush=True)
-        env = EgoBridgePushtEnv(pusher="triangle", background=background, t_shape=t_shape,
+        env = EgoBridgePushtEnvConfig(pusher="triangle", background=background, t_shape=t_shape,
                                 episode_length=scale.episode_length)
         result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(10, scale.n_seeds))
         report.parent.mkdir(parents=True, exist_ok=True)

@@ -32,8 +32,8 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.collect_viperx import DEFAULT_SEED
-from lerobot_egobridge.synthetic_demo import parse_step_logs
+from lerobot_egobridge.cotrain.runs import parse_step_logs
+from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -159,15 +159,15 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
     """Success rate of one checkpoint in one quadrant set, in this process (lerobot-eval's rollout)."""
-    from lerobot_egobridge.envs.eval_protocol import evaluate_policy, protocol_seeds
-    from lerobot_egobridge.envs.viperx_config import EgoBridgeViperXEnv
+    from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds
+    from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
 
     n = scale.n_seeds_heldout if setting.startswith("Held-out") else scale.n_seeds_seen
     quadrants = SETTINGS[setting]
     report = out / "eval" / f"{slug(method)}__q{''.join(map(str, quadrants))}.json"
     if not report.is_file():
         print(f"evaluating {method} in quadrants {quadrants} ({n} seeds, {scale.episode_length} steps)", flush=True)
-        env_cfg = EgoBridgeViperXEnv(quadrants=list(quadrants), observation_height=scale.height,
+        env_cfg = EgoBridgeViperXEnvConfig(quadrants=list(quadrants), observation_height=scale.height,
                                      observation_width=scale.width, episode_length=scale.episode_length)
         start = time.time()
         result = evaluate_policy(str(ckpt), env_cfg, protocol_seeds(n), batch_size=n)
@@ -192,7 +192,7 @@ def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, sett
         import torch
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-        from lerobot_egobridge.envs.eval_protocol import load_checkpoint
+        from lerobot_egobridge.evaluation import load_checkpoint
 
         name = probe_name(setting)
         dataset = LeRobotDataset(f"local/viperx_{name}", root=data[name])

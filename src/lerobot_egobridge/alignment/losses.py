@@ -11,6 +11,7 @@ backward gives that value's gradient; it reaches the latents only through C~.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -18,7 +19,7 @@ from torch import Tensor
 
 from lerobot_egobridge.alignment.costs import pairwise_mse, squared_distances
 from lerobot_egobridge.alignment.dtw import pairwise_dtw
-from lerobot_egobridge.alignment.sinkhorn import sinkhorn_plan
+from lerobot_egobridge.alignment.sinkhorn import blur_to_epsilon, sinkhorn_plan
 
 PAIRINGS = ("dtw", "mse")
 
@@ -128,3 +129,59 @@ def mmd_loss(z_h: Tensor, z_r: Tensor, *, sigma: float | None = None) -> Alignme
     k_rr = (squared_distances(zr, zr) * scale).exp().mean()
     k_hr = (squared_distances(zh, zr) * scale).exp().mean()
     return AlignmentResult(loss=k_hh + k_rr - 2.0 * k_hr)
+
+
+@dataclass(frozen=True)
+class AlignmentLoss:
+    """The alignment term of the objective, chosen once by name (as GeomLoss's ``SamplesLoss``
+    picks its routine): ``joint_ot`` (EgoBridge), ``ot`` (Standard OT), ``mmd``, or ``none``
+    (plain co-training, no term). Calling it returns an :class:`AlignmentResult`, or None for
+    ``none``.
+
+    discount: lambda on the pseudo-pair costs (joint_ot). blur: GeomLoss-style blur of the OT
+    losses (epsilon = ``blur_to_epsilon(blur)``). pairing / window: how pseudo-pairs are found
+    (joint_ot). mmd_sigma: RBF bandwidth, None = median heuristic (mmd).
+    """
+
+    name: str = "joint_ot"
+    discount: float = 0.1
+    blur: float = 0.05
+    pairing: str = "dtw"
+    window: int | None = None
+    mmd_sigma: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in ALIGNMENTS:
+            raise ValueError(f"alignment must be one of {', '.join(ALIGNMENTS)}, got {self.name!r}")
+        if self.pairing not in PAIRINGS:
+            raise ValueError(f"pairing must be one of {', '.join(PAIRINGS)}, got {self.pairing!r}")
+
+    def __call__(self, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult | None:
+        """z_h (n, ...), z_r (m, ...) latents; a_h, a_r their action chunks in a shared space."""
+        routine = _ROUTINES[self.name]
+        return None if routine is None else routine(self, z_h, z_r, a_h, a_r)
+
+
+def _joint_ot(loss: AlignmentLoss, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult:
+    epsilon = blur_to_epsilon(loss.blur)
+    return joint_ot_loss(
+        z_h, z_r, a_h, a_r, discount=loss.discount, epsilon=epsilon, pairing=loss.pairing, window=loss.window
+    )
+
+
+def _ot(loss: AlignmentLoss, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult:
+    return ot_loss(z_h, z_r, epsilon=blur_to_epsilon(loss.blur))
+
+
+def _mmd(loss: AlignmentLoss, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult:
+    return mmd_loss(z_h, z_r, sigma=loss.mmd_sigma)
+
+
+# The one table from a config name to its routine.
+_ROUTINES: dict[str, Callable[..., AlignmentResult] | None] = {
+    "joint_ot": _joint_ot,
+    "ot": _ot,
+    "mmd": _mmd,
+    "none": None,
+}
+ALIGNMENTS: tuple[str, ...] = tuple(_ROUTINES)

@@ -4,8 +4,8 @@ Public API: ``CoTrainingDataset``, ``CoTrainingSampler``, ``load_human_dataset``
 their own training loops) and ``install_train_hook`` (what importing the plugin does).
 """
 
-from lerobot_egobridge.cotrain.errors import CoTrainingError
 from lerobot_egobridge.cotrain.train_hook import install as install_train_hook
+from lerobot_egobridge.errors import CoTrainingError
 
 
 def __getattr__(name: str):

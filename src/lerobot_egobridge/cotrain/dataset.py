@@ -19,7 +19,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.datasets import LeRobotDataset
 from lerobot.utils.constants import ACTION, IMAGENET_STATS, OBS_STATE
 
-from lerobot_egobridge.cotrain.errors import CoTrainingError
+from lerobot_egobridge.errors import CoTrainingError
 from lerobot_egobridge.policy.configuration_egobridge import human_key
 
 PAD_SUFFIX = "_is_pad"

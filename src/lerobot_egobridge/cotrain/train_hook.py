@@ -15,7 +15,7 @@ from types import ModuleType
 
 import lerobot
 
-from lerobot_egobridge.cotrain.errors import CoTrainingError
+from lerobot_egobridge.errors import CoTrainingError
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, pick_ego_camera
 
 SUPPORTED_LEROBOT = "0.6.1"
@@ -132,9 +132,9 @@ def _sampler_hook(original):
         sampler = original(*args, **kwargs)
         if _pending is None:
             return sampler
-        from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
-
         from accelerate import PartialState
+
+        from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
 
         (dataset, batch_size), _pending = _pending, None
         human = dataset.human

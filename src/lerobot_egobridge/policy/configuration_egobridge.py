@@ -9,8 +9,8 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import DiffuserSchedulerConfig
 
-ALIGNMENTS = ("joint_ot", "ot", "mmd", "none")
-PAIRINGS = ("dtw", "mse")
+from lerobot_egobridge.alignment import ALIGNMENTS, PAIRINGS
+
 BACKBONES = ("transformer", "diffusion")
 ACTION_LAYOUTS = ("auto", "arms", "plain")
 HUMAN_PREFIX = "observation.human."
@@ -85,6 +85,7 @@ class EgoBridgeConfig(PreTrainedConfig):
         "linear", "cosine", "constant", ...), scheduler_warmup_steps.
     """
 
+    # Inputs / outputs.
     n_obs_steps: int = 1
     chunk_size: int = 100
     n_action_steps: int = 100
@@ -97,6 +98,7 @@ class EgoBridgeConfig(PreTrainedConfig):
         }
     )
 
+    # Human dataset (co-training).
     human_repo_id: str | None = None
     human_root: str | None = None
     human_episodes: list[int] | None = None
@@ -104,8 +106,11 @@ class EgoBridgeConfig(PreTrainedConfig):
     human_action_dims: list[int] | None = None
     ego_camera: str | None = None
 
+    # Backbone.
     backbone: str = "transformer"
     pretrained_backbone_weights: str | None = None
+
+    # Transformer backbone.
     d_model: int = 256
     d_proj: int = 256
     stem_heads: int = 8
@@ -120,6 +125,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     dropout: float = 0.1
     action_layout: str = "auto"
 
+    # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names).
     vision_backbone: str = "resnet18"
     crop_shape: tuple[int, int] | None = None
     crop_is_random: bool = True
@@ -133,6 +139,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     num_train_timesteps: int = 100
     num_inference_steps: int | None = None
 
+    # Alignment.
     alignment: str = "joint_ot"
     pairing: str = "dtw"
     alpha: float = 0.7
@@ -141,8 +148,10 @@ class EgoBridgeConfig(PreTrainedConfig):
     dtw_window: int | None = None
     mmd_sigma: float | None = None
 
+    # EMA.
     ema_power: float | None = None
 
+    # Optimisation.
     optimizer_lr: float = 5e-5
     optimizer_weight_decay: float = 1e-4
     optimizer_grad_clip_norm: float = 10.0

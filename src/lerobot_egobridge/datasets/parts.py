@@ -1,0 +1,150 @@
+"""Many recordings -> one LeRobotDataset.
+
+With one worker every recording is appended to the output dataset in turn. With more,
+each recording is converted in its own process into a lossless part dataset (cameras as
+PNG), and the main process appends the parts in input order and encodes the video once.
+LeRobot's ``aggregate_datasets`` is not used: in 0.6.1 it cannot copy 2-D features such
+as the Aria action chunk (its pandas/arrow round trip fails), and LeRobot's writer is
+single-process, so this is how conversion runs in parallel.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import shutil
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from lerobot_egobridge.datasets.atomic import atomic_dir
+from lerobot_egobridge.datasets.writer import CONVERSION_RECORD, create_dataset, finalize, save_episode
+from lerobot_egobridge.errors import EgoBridgeError
+
+# convert_one(job, dataset, show_progress) appends the job's episodes to an open dataset
+# and returns a small JSON-able summary.
+ConvertOne = Callable[[Any, Any, bool], dict]
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    repo_id: str
+    fps: int
+    features: dict
+    robot_type: str
+
+
+def _convert_part(convert_one: ConvertOne, job: Any, root: Path, spec: DatasetSpec) -> dict:
+    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, root, spec.robot_type, lossless=True)
+    with _finalized_on_failure(dataset):
+        summary = convert_one(job, dataset, False)
+    finalize(dataset)
+    return summary
+
+
+@contextmanager
+def _finalized_on_failure(dataset: Any) -> Iterator[None]:
+    """On failure, let LeRobot's writer threads finish before the caller deletes the folder
+    (and keep the original error if finalizing a half-written dataset fails too)."""
+    try:
+        yield
+    except BaseException:
+        with suppress(Exception):
+            dataset.finalize()
+        raise
+
+
+def _append_part(root: Path, dataset: Any, spec: DatasetSpec) -> None:
+    """Copy every frame of a finalized lossless part into ``dataset``, episode by episode."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    part = LeRobotDataset(spec.repo_id, root=root)
+    rows = part.hf_dataset.with_format(None)
+    tasks = part.meta.tasks.sort_values("task_index").index.tolist()
+    keys = list(spec.features)
+    episode = None
+    for row in rows:
+        if episode is not None and row["episode_index"] != episode:
+            save_episode(dataset)
+        episode = row["episode_index"]
+        frame = {"task": tasks[row["task_index"]]}
+        for key in keys:
+            ft = spec.features[key]
+            frame[key] = np.asarray(row[key], dtype=np.uint8 if ft["dtype"] == "video" else ft["dtype"])
+        dataset.add_frame(frame)
+    if episode is not None:
+        save_episode(dataset)
+
+
+def convert_to_dataset(
+    out: Path,
+    jobs: Sequence[Any],
+    convert_one: ConvertOne,
+    spec: DatasetSpec,
+    record: dict,
+    summaries_key: str,
+    *,
+    workers: int = 1,
+    overwrite: bool = False,
+) -> dict:
+    """Convert ``jobs`` into one dataset at ``out`` (all or nothing) and return its record.
+
+    The record, ``record`` plus the per-job summaries (under ``summaries_key``) and totals, is saved inside the dataset
+    (``CONVERSION_RECORD``) so a dataset always says how it was made.
+    """
+    if workers < 1:
+        raise EgoBridgeError(f"--workers: must be >= 1, got {workers}")
+    with atomic_dir(out, overwrite) as work:
+        summaries = convert_all(jobs, convert_one, spec, work, workers)
+        record = {
+            **record,
+            summaries_key: summaries,
+            "total_frames": sum(s["frames"] for s in summaries),
+            "total_episodes": sum(s["episodes"] for s in summaries),
+        }
+        (work / "result" / CONVERSION_RECORD).write_text(json.dumps(record, indent=1))
+    return record
+
+
+def convert_all(
+    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int
+) -> list[dict]:
+    """Write ``work/result`` (finalized) from all jobs; summaries come back in job order."""
+    result = work / "result"
+    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type)
+    workers = max(1, min(workers, len(jobs)))
+    with _finalized_on_failure(dataset):
+        if workers == 1:
+            summaries = [convert_one(job, dataset, True) for job in jobs]
+        else:
+            summaries = _convert_in_processes(jobs, convert_one, spec, work, workers, dataset)
+    finalize(dataset)
+    return summaries
+
+
+def _convert_in_processes(
+    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any
+) -> list[dict]:
+    summaries = []
+    # spawn: forking a process that already holds torch/codec threads is unsafe.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures: list[Future] = [
+            pool.submit(_convert_part, convert_one, job, work / "parts" / f"{i:05d}", spec)
+            for i, job in enumerate(jobs)
+        ]
+        try:
+            for i, future in enumerate(tqdm(futures, desc="recordings", unit="rec")):
+                summaries.append(future.result())
+                part = work / "parts" / f"{i:05d}"
+                _append_part(part, dataset, spec)
+                shutil.rmtree(part)
+        except BaseException:
+            pool.shutdown(cancel_futures=True)  # waits for running parts to stop writing
+            raise
+    return summaries

@@ -1,0 +1,51 @@
+"""The one place LeRobotDatasets are created and their episodes saved, so codec and encoding
+choices stay consistent: h264 (CPU-friendly, ~2x faster random-access decode than AV1 here),
+frames staged as PNG by writer threads and encoded at save_episode. Not LeRobot's streaming
+encoder: it is built for live recording and drops frames when encoding falls behind, which a
+converter must never do.
+
+``lossless=True`` stores cameras as PNG images instead of video: the per-worker part datasets
+that the main process re-reads and encodes once (see parts.py), and image datasets for tests.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from lerobot.configs.video import RGBEncoderConfig
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+CONVERSION_RECORD = "meta/egobridge_conversion.json"
+"""Where converters record their options and per-recording summaries inside the dataset."""
+
+
+def create_dataset(
+    repo_id: str, fps: int, features: dict, root: Path, robot_type: str | None = None, lossless: bool = False
+) -> LeRobotDataset:
+    if lossless:
+        features = {k: {**v, "dtype": "image"} if v["dtype"] == "video" else v for k, v in features.items()}
+    return LeRobotDataset.create(
+        repo_id,
+        fps=fps,
+        features=features,
+        root=root,
+        robot_type=robot_type,
+        use_videos=not lossless,
+        rgb_encoder=None if lossless else RGBEncoderConfig(vcodec="h264"),
+        image_writer_threads=4,
+    )
+
+
+def save_episode(dataset: LeRobotDataset) -> None:
+    """Encode cameras one after another: LeRobot's parallel path forks the process while its
+    image-writer threads are alive (unsafe, and no faster on a 2-core machine)."""
+    dataset.save_episode(parallel_encoding=False)
+
+
+def finalize(dataset: LeRobotDataset) -> None:
+    """Close the dataset's files; drop LeRobot's PNG staging folder once the videos hold its frames."""
+    dataset.finalize()
+    images = Path(dataset.root) / "images"
+    if dataset.meta.video_keys and images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
+        shutil.rmtree(images)

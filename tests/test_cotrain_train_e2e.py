@@ -1,0 +1,138 @@
+"""Stock ``lerobot-train`` end to end, in a subprocess, with the plugin installed."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+import torch
+from conftest import REPO, run_cli, train_args
+
+pytestmark = pytest.mark.slow
+
+
+def _step_logs(output: str) -> list[dict[str, float]]:
+    """The numeric key:value pairs of every 'step:N ...' log line."""
+    logs = []
+    for line in output.splitlines():
+        if " step:" not in line:
+            continue
+        pairs = re.findall(r"(\w+):(-?[\d.]+(?:e[-+]?\d+)?)", "step:" + line.split(" step:", 1)[1])
+        logs.append({k: float(v) for k, v in pairs})
+    return logs
+
+
+def _train(data, out, *extra, human="human"):
+    result = run_cli(train_args(data, out, "--steps=2", "--save_freq=2", *extra, human=human))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-6000:]
+    return result.stdout + result.stderr
+
+
+@pytest.mark.parametrize(
+    ("alignment", "pairing", "human"),
+    [("joint_ot", "dtw", "human"), ("joint_ot", "mse", "human_chunks"), ("ot", "dtw", "human"), ("mmd", "dtw", "human"),
+     ("none", "dtw", "human")],
+)
+def test_lerobot_train_cotrains_every_alignment_mode(synthetic_data, tmp_path, alignment, pairing, human):
+    output = _train(synthetic_data, tmp_path / "out", f"--policy.alignment={alignment}",
+                    f"--policy.pairing={pairing}", human=human)
+    assert "egobridge co-training: robot local/robot" in output
+    logs = _step_logs(output)
+    assert len(logs) == 2
+    for log in logs:
+        assert {"loss", "robot_bc", "human_bc", "latent_w2"} <= set(log)
+        assert ("align_loss" in log) == (alignment != "none")
+        assert ("pair_agreement" in log) == (alignment == "joint_ot")
+    config = json.loads((tmp_path / "out/checkpoints/last/pretrained_model/config.json").read_text())
+    assert config["type"] == "egobridge" and config["alignment"] == alignment
+    assert config["human_features"]["observation.human.action"]["shape"] == [6]
+
+
+def test_target_only_without_human_dataset(synthetic_data, tmp_path):
+    output = _train(synthetic_data, tmp_path / "out", human=None)
+    assert "egobridge co-training" not in output
+    logs = _step_logs(output)
+    assert len(logs) == 2 and all("robot_bc" in log and "human_bc" not in log for log in logs)
+
+
+def test_checkpoint_reloads_with_per_embodiment_normalisation_and_acts(synthetic_data, tmp_path):
+    from lerobot.datasets import LeRobotDataset
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_egobridge.policy.modeling_egobridge import EgoBridgePolicy
+
+    _train(synthetic_data, tmp_path / "out")
+    ckpt = tmp_path / "out/checkpoints/last/pretrained_model"
+    policy = EgoBridgePolicy.from_pretrained(ckpt)
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(ckpt))
+    human = LeRobotDataset("local/human", root=synthetic_data["human"])
+    human_norm = next(s for s in pre.steps if getattr(s, "normalize_observation_keys", None))
+    torch.testing.assert_close(
+        human_norm._tensor_stats["observation.human.action"]["mean"],
+        torch.as_tensor(human.meta.stats["action"]["mean"], dtype=torch.float32),
+    )
+    robot = LeRobotDataset("local/robot", root=synthetic_data["robot"])
+    frame = robot[0]
+    obs = {k: v for k, v in frame.items() if k.startswith("observation.")}
+    policy.reset()
+    actions = [post(policy.select_action(pre(dict(obs)))) for _ in range(3)]
+    assert all(a.shape == (1, 14) and torch.isfinite(a).all() for a in actions)
+    # the postprocessor maps back to robot units: |a - mean| stays within a few robot stds
+    mean = torch.as_tensor(robot.meta.stats["action"]["mean"])
+    std = torch.as_tensor(robot.meta.stats["action"]["std"])
+    assert ((actions[0][0] - mean).abs() / (std + 1e-6)).max() < 50
+
+    # --resume picks the co-training up where it stopped (data order included)
+    resumed = run_cli(["lerobot-train", f"--config_path={ckpt / 'train_config.json'}", "--resume=true", "--steps=3"])
+    output = resumed.stdout + resumed.stderr
+    assert resumed.returncode == 0, output[-6000:]
+    assert "Resuming data order at epoch 0, sample 8" in output
+    logs = _step_logs(output)
+    assert [log["step"] for log in logs] == [3.0] and "human_bc" in logs[0]
+
+
+def test_stock_policy_trains_unchanged_with_the_plugin_installed(synthetic_data, tmp_path):
+    result = run_cli([
+        "lerobot-train", "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--policy.pretrained_backbone_weights=null", "--policy.dim_model=32", "--policy.n_heads=2",
+        "--policy.dim_feedforward=64", "--policy.n_encoder_layers=1", "--policy.n_decoder_layers=1",
+        "--policy.chunk_size=4", "--policy.n_action_steps=4", "--policy.use_vae=false",
+        "--dataset.repo_id=local/robot", f"--dataset.root={synthetic_data['robot']}",
+        f"--output_dir={tmp_path / 'out'}", "--steps=2", "--batch_size=2", "--num_workers=0",
+        "--log_freq=1", "--save_freq=2", "--wandb.enable=false",
+    ])
+    assert result.returncode == 0, result.stderr[-6000:]
+    output = result.stdout + result.stderr
+    assert "egobridge" not in output
+    assert len(_step_logs(output)) == 2
+
+
+def test_accelerate_two_processes_each_draw_their_own_batches(synthetic_data, tmp_path):
+    """Two gloo ranks on CPU. Only rank 0 logs; rank 1 co-trains too, else DDP (which expects every
+    parameter, human stems included, to get a gradient on every rank) fails at step 2. That the
+    ranks' batches are disjoint is checked on accelerate's own BatchSamplerShard in test_cotrain."""
+    out = tmp_path / "out"
+    args = train_args(synthetic_data, out, "--steps=2", "--save_freq=2")[1:]
+    result = run_cli(
+        ["accelerate", "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1", "--mixed_precision=no",
+         "--dynamo_backend=no", "-m", "lerobot.scripts.lerobot_train", *args],
+        env={"ACCELERATE_USE_CPU": "1"},
+    )
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output[-6000:]
+    assert "Effective batch size: 4 x 2 = 8" in output
+    assert "egobridge co-training: robot local/robot" in output
+    logs = _step_logs(output)
+    assert len(logs) == 2 and all("human_bc" in log and "align_loss" in log for log in logs)
+    assert (out / "checkpoints/last/pretrained_model/model.safetensors").is_file()
+
+
+def test_bad_human_dataset_fails_at_start_up_with_one_clear_message(synthetic_data, tmp_path):
+    result = run_cli(train_args(synthetic_data, tmp_path / "out", "--steps=1",
+                                "--policy.ego_camera=observation.images.wrist_left"))
+    assert result.returncode != 0
+    assert "human dataset local/human: no ego camera 'observation.images.wrist_left'" in result.stderr
+    assert "Creating policy" not in result.stderr  # it failed before building anything
+    assert not (tmp_path / "out" / "checkpoints").exists()
+    assert REPO.is_dir()

@@ -1,0 +1,148 @@
+"""`collect-viperx`: expert demos written as LeRobotDatasets in the converters' layout."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")  # before anything imports mujoco
+
+import numpy as np
+import pytest
+
+from lerobot_egobridge.errors import EgoBridgeError
+from lerobot_egobridge.cli import viperx as cli_viperx
+from lerobot_egobridge.viperx.scene import headless_gl_available
+
+needs_gl = pytest.mark.skipif(not headless_gl_available(), reason="no headless OpenGL (set MUJOCO_GL=egl or osmesa)")
+
+
+def _run(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser()
+    cli_viperx.add_parser(parser.add_subparsers())
+    args = parser.parse_args(["collect-viperx", *argv])
+    return args.func(args)
+
+
+def _load(root: Path, repo_id: str):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset(repo_id, root=root)
+
+
+@needs_gl
+def test_collect_robot_dataset(tmp_path: Path) -> None:
+    from lerobot_egobridge.viperx.env import ViperXEnv
+    from lerobot_egobridge.viperx.rig import viperx_fk
+
+    out = tmp_path / "robot"
+    argv = ["--embodiment", "robot", "--quadrants", "1", "--episodes", "1", "--out", str(out)]
+    assert _run([*argv, "--repo-id", "local/vx_robot", "--height", "24", "--width", "32"]) == 0
+    ds = _load(out, "local/vx_robot")
+    assert ds.fps == 50 and ds.num_episodes == 1
+    feats = ds.meta.features
+    for cam in ("ego", "wrist_left", "wrist_right"):
+        assert feats[f"observation.images.{cam}"]["dtype"] == "video"
+        assert tuple(feats[f"observation.images.{cam}"]["shape"]) == (24, 32, 3)
+    for key in ("observation.state", "action", "action.joints"):
+        assert tuple(feats[key]["shape"]) == (14,)
+    table = ds.hf_dataset.with_format("numpy")
+    action, joints = np.stack(table["action"]), np.stack(table["action.joints"])
+    # `action` is the ego-frame cartesian command; `action.joints` is what IK made of it.
+    env = ViperXEnv(obs_type="state")
+    for side, k in (("left", 0), ("right", 7)):
+        fk_xyz = (env.ego_from_base[side] @ viperx_fk(joints[:, k : k + 6].astype(float)))[:, :3, 3]
+        assert np.abs(fk_xyz - action[:, k : k + 3]).max() < 1e-3
+    np.testing.assert_array_equal(action[:, [6, 13]], joints[:, [6, 13]])  # same gripper command
+    assert ds.meta.tasks.index.tolist() == ["quadrants/robot/q1"]
+    frame = ds[10]
+    assert frame["observation.images.ego"].shape == (3, 24, 32)
+    assert float(frame["observation.images.ego"].std()) > 0.02
+
+
+@needs_gl
+def test_collect_human_dataset(tmp_path: Path) -> None:
+    out = tmp_path / "human"
+    argv = ["--embodiment", "human", "--quadrants", "0,3", "--episodes", "2", "--out", str(out)]
+    assert _run([*argv, "--repo-id", "local/vx_human", "--height", "24", "--width", "32"]) == 0
+    ds = _load(out, "local/vx_human")
+    assert ds.num_episodes == 2
+    assert set(ds.meta.features) >= {"observation.images.ego", "observation.state", "action"}
+    assert "observation.images.wrist_left" not in ds.meta.features
+    assert sorted(ds.meta.tasks.index) == ["quadrants/human/q0", "quadrants/human/q3"]
+    table = ds.hf_dataset.with_format("numpy")
+    state, action = np.stack(table["observation.state"]), np.stack(table["action"])
+    episode = np.asarray(table["episode_index"])
+    first = episode == 0
+    # A floating hand reaches its commanded position within one step.
+    np.testing.assert_allclose(state[first][1:], action[first][:-1], atol=1e-5)
+    assert not list(tmp_path.glob(".human.partial-*"))  # temp folder cleaned up
+
+
+def test_collect_rejects_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit):
+        _run(["--embodiment", "robot", "--quadrants", "0,7", "--episodes", "1", "--out", "x", "--repo-id", "a/b"])
+    existing = tmp_path / "taken"
+    existing.mkdir()
+    with pytest.raises(EgoBridgeError, match="already exists"):
+        _run(["--embodiment", "human", "--episodes", "1", "--out", str(existing), "--repo-id", "a/b"])
+    with pytest.raises(EgoBridgeError, match="quadrants"):
+        _run(["--task", "relay", "--embodiment", "human", "--quadrants", "0", "--episodes", "1", "--out",
+              str(tmp_path / "r"), "--repo-id", "a/b"])  # fmt: skip
+    assert not (tmp_path / "r").exists()
+
+
+@needs_gl
+@pytest.mark.slow
+def test_collected_demos_train_and_lerobot_eval_runs(tmp_path: Path) -> None:
+    """collect-viperx -> lerobot-train (tiny egobridge, 2 steps) -> lerobot-eval --env.type=egobridge_viperx."""
+    import json
+
+    from conftest import REPO, run_cli
+
+    data = tmp_path / "robot"
+    argv = ["--embodiment", "robot", "--quadrants", "0", "--episodes", "1", "--out", str(data), "--repo-id", "local/vx"]
+    assert _run([*argv, "--height", "24", "--width", "32"]) == 0
+    train = run_cli(
+        [
+            "lerobot-train",
+            f"--config_path={REPO / 'configs' / 'policy' / 'egobridge_tiny.json'}",
+            "--dataset.repo_id=local/vx",
+            f"--dataset.root={data}",
+            f"--output_dir={tmp_path / 'train'}",
+            "--steps=2",
+            "--save_freq=2",
+        ]
+    )
+    assert train.returncode == 0, train.stderr[-3000:]
+    evaluation = run_cli(
+        [
+            "lerobot-eval",
+            f"--policy.path={tmp_path / 'train' / 'checkpoints' / 'last' / 'pretrained_model'}",
+            "--env.type=egobridge_viperx",
+            "--env.observation_height=24",
+            "--env.observation_width=32",
+            "--env.episode_length=4",
+            "--env.quadrants=[3]",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=2",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
+    )
+    assert evaluation.returncode == 0, evaluation.stderr[-3000:]
+    overall = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 2
+    assert overall["pc_success"] == 0.0  # 2 training steps and 4 env steps: cannot have placed the cube
+
+
+def test_cli_reports_bad_output_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from lerobot_egobridge.cli import main
+
+    taken = tmp_path / "taken"
+    taken.mkdir()
+    argv = ["collect-viperx", "--embodiment", "robot", "--episodes", "1", "--out", str(taken), "--repo-id", "a/b"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(taken) in err and "already exists" in err

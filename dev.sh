@@ -18,24 +18,32 @@ find_python() {
   echo "dev.sh: no Python >= 3.12 found (set PYTHON=/path/to/python3.12)" >&2; exit 1
 }
 
-system_packages() {
-  # Headless MuJoCo rendering on CPU uses OSMesa (MUJOCO_GL=osmesa; on a GPU host use egl).
-  if ! ldconfig -p 2>/dev/null | grep -q 'libOSMesa'; then
-    if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-      (apt-get update -qq && apt-get install -y -qq libosmesa6 libegl1 libgl1 >/dev/null) \
-        || echo "dev.sh: could not install libosmesa6; MuJoCo rendering tests will skip" >&2
-    else
-      echo "dev.sh: no libOSMesa; run 'sudo apt-get install libosmesa6' for headless MuJoCo rendering" >&2
-    fi
+apt_install() {
+  # $1: what it is for; the rest: Debian packages. Root + apt-get, else one line saying what to install.
+  local why=$1; shift
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null) \
+      || echo "dev.sh: could not install $* ($why)" >&2
+  else
+    echo "dev.sh: for $why run: sudo apt-get install $*" >&2
   fi
 }
 
+system_packages() {
+  # Headless MuJoCo rendering on CPU uses OSMesa (MUJOCO_GL=osmesa; on a GPU host use egl).
+  ldconfig -p 2>/dev/null | grep -q 'libOSMesa' || apt_install "headless MuJoCo rendering" libosmesa6 libegl1 libgl1
+  # torchcodec (LeRobot's default video decoder, ~2x faster than pyav here) loads FFmpeg's shared libraries.
+  ldconfig -p 2>/dev/null | grep -q 'libavcodec.so.59' \
+    || apt_install "torchcodec video decoding" libavcodec59 libavformat59 libavutil57 libswscale6 libswresample4 \
+      libavdevice59 libavfilter8
+}
+
 setup() {
+  system_packages  # cheap when present (an ldconfig lookup each)
   if [ ! -x .venv/bin/python ]; then
     "$(find_python)" -m venv .venv
   fi
   if [ ! -f .venv/.installed ] || [ pyproject.toml -nt .venv/.installed ]; then
-    system_packages
     .venv/bin/python -m pip install -q --upgrade pip
     .venv/bin/python -m pip install -q -e ".[test,aria]"
     touch .venv/.installed

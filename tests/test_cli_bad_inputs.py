@@ -291,6 +291,18 @@ def _replace_h5(key: str, data: Callable) -> Callable:
     return edit
 
 
+def _set_column(a: np.ndarray, column: int, value: float) -> np.ndarray:
+    a = a.copy()
+    a[:, column] = value
+    return a
+
+
+def _degrees_in_arm_joints(a: np.ndarray) -> np.ndarray:
+    a = a.copy()
+    a[:, [*range(6), *range(7, 13)]] = np.degrees(a[:, [*range(6), *range(7, 13)]])
+    return a
+
+
 def _extrinsics_json(text: str) -> Callable[[Path], None]:
     return lambda root: (root / "extrinsics.json").write_text(text)
 
@@ -298,9 +310,9 @@ def _extrinsics_json(text: str) -> Callable[[Path], None]:
 EGO = "/cam_high/compressed"
 MCAP_FILE, H5_FILE = Path("mcap/episode_0.mcap"), Path("hdf5/episode_0.hdf5")
 VIPERX_CASES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
-    "truncated MCAP": (
+    "MCAP cut off before any joint message": (
         "mcap",
-        lambda r: _truncate(r / MCAP_FILE, 0.6),
+        lambda r: _truncate(r / MCAP_FILE, 0.01),
         "episode_0.mcap",
         "not a readable MCAP episode",
     ),
@@ -349,6 +361,24 @@ VIPERX_CASES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
         ),
         "episode_0.hdf5",
         "row 7 is not finite",
+    ),
+    "HDF5 joints in degrees": (
+        "hdf5",
+        lambda r: _edit_h5(r / H5_FILE, _replace_h5("observations/qpos", _degrees_in_arm_joints)),
+        "episode_0.hdf5",
+        "shoulder = -55.00 rad is outside the ViperX 300 limit [-1.850, 1.257] (the values look like degrees)",
+    ),
+    "HDF5 waist reads 1e6 rad": (
+        "hdf5",
+        lambda r: _edit_h5(r / H5_FILE, _replace_h5("observations/qpos", lambda a: _set_column(a, 0, 1e6))),
+        "episode_0.hdf5",
+        "follower left joints row 0: waist = 1e+06 rad is outside the ViperX 300 limit",
+    ),
+    "HDF5 leader gripper uncalibrated": (
+        "hdf5",
+        lambda r: _edit_h5(r / H5_FILE, _replace_h5("action", lambda a: _set_column(a, 13, 40.0))),
+        "episode_0.hdf5",
+        "leader right joints row 0: gripper 40",
     ),
     "extrinsics 3x4": (
         "hdf5",

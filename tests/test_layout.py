@@ -79,3 +79,32 @@ def test_the_policy_does_not_branch_on_its_backbone():
     tree = ast.parse((PKG / "policy" / "modeling_egobridge.py").read_text())
     tests = [ast.unparse(n.test) for n in ast.walk(tree) if isinstance(n, (ast.If, ast.IfExp))]
     assert [t for t in tests if "backbone" in t or "Diffusion" in t or "Transformer" in t or "isinstance" in t] == []
+
+
+GROUND = ("errors", "alignment", "datasets", "evaluation", "presets", "video_backend")
+DOMAINS = ("aria", "viperx", "pusht", "cotrain", "policy")
+
+
+def test_arrows_run_from_the_cli_down_to_the_ground_never_back():
+    def area(module: str) -> str:
+        return module.split(".")[1] if "." in module else ""
+
+    back = {
+        name: sorted(i for i in _imports(path, top_level_only=False) if area(i) in (*DOMAINS, "cli"))
+        for name, path in MODULES.items()
+        if area(name) in GROUND
+    }
+    assert {k: v for k, v in back.items() if v} == {}
+
+
+def test_backbone_names_and_diffusion_fields_are_defined_once_and_match_lerobot():
+    from dataclasses import fields
+
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+    from lerobot_egobridge.policy.configuration_egobridge import BACKBONES, DIFFUSION_FIELDS, EgoBridgeConfig
+    from lerobot_egobridge.policy.modeling_egobridge import BACKBONE_CLASSES
+
+    assert tuple(BACKBONE_CLASSES) == BACKBONES
+    ours, lerobots = {f.name for f in fields(EgoBridgeConfig)}, {f.name for f in fields(DiffusionConfig)}
+    assert set(DIFFUSION_FIELDS) <= ours & lerobots

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from lerobot_egobridge.evaluation import protocol_seeds
-from lerobot_egobridge.pusht.protocol import run_actor_episodes
 from lerobot_egobridge.pusht.env import EgoBridgePushTEnv
 from lerobot_egobridge.pusht.expert import PushTExpert
+from lerobot_egobridge.pusht.protocol import run_actor_episodes
 
 
 @pytest.mark.parametrize("pusher", ["circle", "triangle"])

@@ -11,8 +11,8 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")  # before anything imports mujoco
 import numpy as np
 import pytest
 
-from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.cli import viperx as cli_viperx
+from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.scene import headless_gl_available
 
 needs_gl = pytest.mark.skipif(not headless_gl_available(), reason="no headless OpenGL (set MUJOCO_GL=egl or osmesa)")

@@ -11,8 +11,8 @@ import pytest
 
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
 from lerobot_egobridge.viperx.env import HAND_PINCH, HAND_START, ViperXEnv
-from lerobot_egobridge.viperx.rig import ARMS as SIDES
 from lerobot_egobridge.viperx.experts import run_expert_episode
+from lerobot_egobridge.viperx.rig import ARMS as SIDES
 from lerobot_egobridge.viperx.rig import START_ARM_POSE, pose_to_xyz_euler, viperx_fk
 from lerobot_egobridge.viperx.scene import BASE_Y, BASE_Z, headless_gl_available, world_from_ego_cv
 from lerobot_egobridge.viperx.tasks import QUADRANT_CENTERS, RELAY_GOAL

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_egobridge.aria.mps import HandTrack
+from lerobot_egobridge.datasets.timeline import bracket
 from lerobot_egobridge.aria.pose_track import (
     PoseTrack,
-    bracket,
     invert,
     transform_points,
 )

@@ -212,7 +212,14 @@ def convert_session(session: AriaSession, dataset, show_progress: bool, opts: Ar
 
 
 def convert_sessions(
-    roots: list[Path], opts: AriaOptions, out: Path, repo_id: str, *, workers: int = 1, overwrite: bool = False
+    roots: list[Path],
+    opts: AriaOptions,
+    out: Path,
+    repo_id: str,
+    *,
+    workers: int = 1,
+    overwrite: bool = False,
+    resume: bool = False,
 ) -> dict:
     """Aria session folders -> one LeRobotDataset at ``out`` (all or nothing); returns its record."""
     import functools
@@ -223,4 +230,6 @@ def convert_sessions(
     spec = DatasetSpec(repo_id, opts.fps, aria_features(opts.hands, opts.image_hw, opts.horizon), "aria_human")
     record = {"converter": "convert-aria", "options": dict(vars(opts))}
     convert_one = functools.partial(convert_session, opts=opts)
-    return convert_to_dataset(out, sessions, convert_one, spec, record, "sessions", workers=workers, overwrite=overwrite)
+    return convert_to_dataset(
+        out, sessions, convert_one, spec, record, "sessions", workers=workers, overwrite=overwrite, resume=resume
+    )

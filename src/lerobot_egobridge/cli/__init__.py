@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 
 from lerobot_egobridge.errors import EgoBridgeError
@@ -35,13 +36,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _WarningLine(logging.Handler):
+    """The plugin's warnings (e.g. a recording kept in part) as one line each on stderr."""
+
+    def __init__(self, verb: str) -> None:
+        super().__init__(logging.WARNING)
+        self.verb = verb
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"lerobot-egobridge {self.verb}: warning: {record.getMessage()}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    logger = logging.getLogger("lerobot_egobridge")
+    handler = _WarningLine(args.verb)
+    logger.addHandler(handler)
     try:
         return int(args.func(args) or 0)
     except EgoBridgeError as err:
         print(f"lerobot-egobridge {args.verb}: error: {err}", file=sys.stderr)
         return 2
+    finally:
+        logger.removeHandler(handler)
 
 
 if __name__ == "__main__":

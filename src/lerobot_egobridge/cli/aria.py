@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lerobot_egobridge.cli.common import add_conversion_args, image_size, report_conversion
+from lerobot_egobridge.cli.common import add_conversion_args, image_size, repo_id, report_conversion
 
 
 def _convert(args: argparse.Namespace) -> int:
@@ -21,7 +21,9 @@ def _convert(args: argparse.Namespace) -> int:
         focal_px=args.focal,
         task=args.task,
     )
-    record = convert_sessions(args.session, opts, args.out, args.repo_id, workers=args.workers, overwrite=args.overwrite)
+    record = convert_sessions(
+        args.session, opts, args.out, repo_id(args), workers=args.workers, overwrite=args.overwrite, resume=args.resume
+    )
     report_conversion(args, record)
     return 0
 
@@ -29,7 +31,7 @@ def _convert(args: argparse.Namespace) -> int:
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("convert-aria", help="Aria VRS/mp4 + MPS sessions -> LeRobotDataset (human embodiment)")
     p.add_argument("--session", type=Path, action="append", required=True, help="session folder (repeatable)")
-    p.add_argument("--hands", choices=["both", "left", "right"], required=True)
+    p.add_argument("--hands", choices=["both", "left", "right"], default="both", help="default: both")
     p.add_argument("--image-size", type=image_size, default=(480, 640), help="HEIGHTxWIDTH, default 480x640")
     p.add_argument("--hand-point", choices=["palm", "wrist"], default="palm")
     p.add_argument(

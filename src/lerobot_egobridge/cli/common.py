@@ -27,12 +27,20 @@ def image_size(text: str) -> tuple[int, int]:
 def add_conversion_args(parser: argparse.ArgumentParser) -> None:
     """Output flags of the converters (convert-aria, convert-viperx)."""
     parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
-    parser.add_argument("--repo-id", required=True, help="dataset repo id, e.g. user/aria_pick")
-    parser.add_argument("--workers", type=int, default=1, help="recordings converted in parallel processes")
+    parser.add_argument("--repo-id", default=None, help="dataset repo id, e.g. user/aria_pick (default: local/<out name>)")
+    parser.add_argument("--workers", type=positive_int, default=1, help="recordings converted in parallel processes")
     parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    parser.add_argument(
+        "--resume", action="store_true", help="keep finished recordings if the run stops; rerun to continue from there"
+    )
     parser.add_argument("--task", default=None, help="task string for every episode (default: recording name)")
     parser.add_argument("--push-to-hub", action="store_true", help="upload the result with LeRobot's push_to_hub")
     parser.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repo")
+
+
+def repo_id(args: argparse.Namespace) -> str:
+    """--repo-id, or ``local/<name of --out>`` for a dataset that stays on this machine."""
+    return args.repo_id or f"local/{Path(args.out).name}"
 
 
 def report_conversion(args: argparse.Namespace, record: dict) -> None:
@@ -41,4 +49,4 @@ def report_conversion(args: argparse.Namespace, record: dict) -> None:
     if args.push_to_hub:
         from lerobot_egobridge.datasets.hub import push_dataset
 
-        print(f"pushed {args.out} to {push_dataset(args.out, args.repo_id, private=args.private)}")
+        print(f"pushed {args.out} to {push_dataset(args.out, repo_id(args), private=args.private)}")

@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from lerobot_egobridge.cli.common import positive_int
+from lerobot_egobridge.cli.common import positive_int, repo_id
 from lerobot_egobridge.evaluation import DEMO_SEED
 
 
@@ -15,7 +15,7 @@ def _collect(args: argparse.Namespace) -> int:
 
     variant = Variant(args.pusher, args.background, args.t_shape)
     with RolloutPool(args.workers) as pool:
-        write_dataset(Path(args.out), args.repo_id, [(variant, args.episodes)], args.seed, pool, args.overwrite)
+        write_dataset(Path(args.out), repo_id(args), [(variant, args.episodes)], args.seed, pool, args.overwrite)
     print(f"wrote {args.episodes} {variant.task} episodes to {args.out}")
     return 0
 
@@ -62,7 +62,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--t-shape", choices=("original", "mirrored"), default="original")
     p.add_argument("--episodes", type=positive_int, required=True, help="successful episodes to keep")
     p.add_argument("--out", required=True, help="dataset root to create")
-    p.add_argument("--repo-id", required=True)
+    p.add_argument("--repo-id", default=None, help="dataset repo id (default: local/<out name>)")
     p.set_defaults(func=_collect)
 
     m = subparsers.add_parser(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lerobot_egobridge.cli.common import add_conversion_args, image_size, positive_int
+from lerobot_egobridge.cli.common import add_conversion_args, image_size, positive_int, repo_id
 from lerobot_egobridge.evaluation import DEMO_SEED
 
 
@@ -24,7 +24,7 @@ def _collect(args: argparse.Namespace) -> int:
 
     tried = collect(
         Path(args.out),
-        args.repo_id,
+        repo_id(args),
         args.task,
         args.embodiment,
         args.episodes,
@@ -40,17 +40,24 @@ def _collect(args: argparse.Namespace) -> int:
 
 def _convert(args: argparse.Namespace) -> int:
     from lerobot_egobridge.cli.common import report_conversion
-    from lerobot_egobridge.viperx.recordings.convert import ViperxOptions, convert_recordings
+    from lerobot_egobridge.viperx.recordings.convert import ViperxOptions, convert_recordings, infer_format
 
     opts = ViperxOptions(
-        format=args.format,
+        format=args.format or infer_format(args.input),
         image_hw=args.image_size,
         max_joint_gap_ms=args.max_joint_gap_ms,
         max_camera_age_ms=args.max_camera_age_ms,
         task=args.task,
     )
     record = convert_recordings(
-        args.input, args.extrinsics, opts, args.out, args.repo_id, workers=args.workers, overwrite=args.overwrite
+        args.input,
+        args.extrinsics,
+        opts,
+        args.out,
+        repo_id(args),
+        workers=args.workers,
+        overwrite=args.overwrite,
+        resume=args.resume,
     )
     report_conversion(args, record)
     return 0
@@ -67,7 +74,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--quadrants", type=_quadrant_list, default=(0, 1, 2, 3), help="e.g. 0,1,2 (quadrants task)")
     c.add_argument("--episodes", type=positive_int, required=True)
     c.add_argument("--out", required=True, help="dataset folder to create")
-    c.add_argument("--repo-id", required=True, help="dataset repo id, e.g. me/viperx_robot")
+    c.add_argument("--repo-id", default=None, help="dataset repo id, e.g. me/viperx_robot (default: local/<out name>)")
     c.add_argument("--seed", type=int, default=DEMO_SEED, help="first episode seed")
     c.add_argument("--height", type=positive_int, default=240, help="image height (native 480)")
     c.add_argument("--width", type=positive_int, default=320, help="image width (native 640)")
@@ -78,7 +85,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "convert-viperx", help="ViperX MCAP / ALOHA HDF5 episodes -> LeRobotDataset (robot embodiment)"
     )
     p.add_argument("--input", type=Path, required=True, help="one episode file or a folder of them")
-    p.add_argument("--format", choices=["mcap", "hdf5"], required=True)
+    p.add_argument("--format", choices=["mcap", "hdf5"], default=None, help="default: from the file names")
     p.add_argument(
         "--extrinsics",
         type=Path,

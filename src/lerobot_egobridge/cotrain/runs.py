@@ -1,7 +1,8 @@
 """Running stock ``lerobot-train`` as a subprocess and reading what it logged.
 
-The demo and the studies train exactly as a user would, through LeRobot's own entry point; this
-module builds that command, runs it, and turns its ``step:N key:value ...`` log lines into rows.
+The demo trains exactly as a user would, through LeRobot's own entry point: this module builds that
+command, runs it, and turns its ``step:N key:value ...`` log lines into rows (the studies read
+their own runs' logs with ``parse_step_logs``).
 """
 
 from __future__ import annotations

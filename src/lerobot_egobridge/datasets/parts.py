@@ -14,7 +14,7 @@ import json
 import multiprocessing
 import shutil
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,10 +40,10 @@ class DatasetSpec:
     robot_type: str
 
 
-def _convert_part(convert_one: ConvertOne, job: Any, root: Path, spec: DatasetSpec) -> dict:
+def _convert_part(convert_one: ConvertOne, job: Any, root: Path, spec: DatasetSpec, show_progress: bool = False) -> dict:
     dataset = create_dataset(spec.repo_id, spec.fps, spec.features, root, spec.robot_type, lossless=True)
     with _finalized_on_failure(dataset):
-        summary = convert_one(job, dataset, False)
+        summary = convert_one(job, dataset, show_progress)
     finalize(dataset)
     return summary
 
@@ -92,23 +92,107 @@ def convert_to_dataset(
     *,
     workers: int = 1,
     overwrite: bool = False,
+    resume: bool = False,
 ) -> dict:
     """Convert ``jobs`` into one dataset at ``out`` (all or nothing) and return its record.
 
     The record, ``record`` plus the per-job summaries (under ``summaries_key``) and totals, is saved inside the dataset
-    (``CONVERSION_RECORD``) so a dataset always says how it was made.
+    (``CONVERSION_RECORD``) so a dataset always says how it was made. ``resume=True`` keeps each
+    finished recording in a work folder beside ``out`` that survives a failure or a kill, and a
+    rerun with the same inputs and options continues after the last finished one (see
+    :func:`_convert_resumably`).
     """
     if workers < 1:
         raise EgoBridgeError(f"--workers: must be >= 1, got {workers}")
+    if resume:
+        return _convert_resumably(out.absolute(), jobs, convert_one, spec, record, summaries_key, workers, overwrite)
     with atomic_dir(out, overwrite) as work:
         summaries = convert_all(jobs, convert_one, spec, work, workers)
-        record = {
-            **record,
-            summaries_key: summaries,
-            "total_frames": sum(s["frames"] for s in summaries),
-            "total_episodes": sum(s["episodes"] for s in summaries),
-        }
-        (work / "result" / CONVERSION_RECORD).write_text(json.dumps(record, indent=1))
+        record = _finish_record(work / "result", record, summaries_key, summaries)
+    return record
+
+
+def _finish_record(result: Path, record: dict, summaries_key: str, summaries: list[dict]) -> dict:
+    record = {
+        **record,
+        summaries_key: summaries,
+        "total_frames": sum(s["frames"] for s in summaries),
+        "total_episodes": sum(s["episodes"] for s in summaries),
+    }
+    (result / CONVERSION_RECORD).write_text(json.dumps(record, indent=1))
+    return record
+
+
+def _job_key(job: Any) -> str:
+    """What names a recording in the resume plan: its path (viperx jobs are (path, extrinsics))."""
+    job = job[0] if isinstance(job, tuple) else job
+    return str(getattr(job, "root", job))
+
+
+def _write_json(path: Path, value: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(value))
+    tmp.replace(path)
+
+
+def _convert_resumably(
+    out: Path,
+    jobs: Sequence[Any],
+    convert_one: ConvertOne,
+    spec: DatasetSpec,
+    record: dict,
+    summaries_key: str,
+    workers: int,
+    overwrite: bool,
+) -> dict:
+    """Each recording becomes a finalized lossless part in ``.<out>.resume/parts`` with a summary
+    file beside it once complete; parts already complete are kept. When all are, the parts are
+    appended in input order into the dataset and encoded, exactly as an uninterrupted run, and the
+    result replaces ``out``; only then is the work folder removed."""
+    if out.exists() and not overwrite:
+        raise EgoBridgeError(f"{out}: already exists (pass --overwrite to replace it)")
+    work = out.parent / f".{out.name}.resume"
+    plan = json.loads(json.dumps({"record": record, "recordings": [_job_key(j) for j in jobs]}))
+    plan_file = work / "plan.json"
+    if plan_file.is_file() and json.loads(plan_file.read_text()) != plan:
+        raise EgoBridgeError(
+            f"{work}: left by a conversion with other recordings or options; rerun that one, or delete the folder"
+        )
+    try:
+        (work / "parts").mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise EgoBridgeError(f"{out}: cannot create {work} ({err.strerror})") from None
+    _write_json(plan_file, plan)
+    parts = [work / "parts" / f"{i:05d}" for i in range(len(jobs))]
+    done = [p.with_name(p.name + ".json") for p in parts]
+    pending = [i for i in range(len(jobs)) if not done[i].is_file()]
+    if len(pending) < len(jobs):
+        print(f"resuming: {len(jobs) - len(pending)} of {len(jobs)} recordings already converted in {work}", flush=True)
+    for i in pending:
+        shutil.rmtree(parts[i], ignore_errors=True)  # a part a kill left half-written
+    if workers == 1 or len(pending) <= 1:
+        for i in pending:
+            _write_json(done[i], _convert_part(convert_one, jobs[i], parts[i], spec, show_progress=True))
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
+            futures = {pool.submit(_convert_part, convert_one, jobs[i], parts[i], spec): i for i in pending}
+            for future in tqdm(as_completed(futures), total=len(futures), desc="recordings", unit="rec"):
+                _write_json(done[futures[future]], future.result())
+    summaries = [json.loads(d.read_text()) for d in done]
+
+    result = work / "result"
+    shutil.rmtree(result, ignore_errors=True)  # an assembly a kill interrupted
+    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type)
+    with _finalized_on_failure(dataset):
+        for part in tqdm(parts, desc="assembling", unit="rec"):
+            _append_part(part, dataset, spec)
+    finalize(dataset)
+    record = _finish_record(result, record, summaries_key, summaries)
+    if out.exists():
+        out.rename(work / "replaced")
+    result.rename(out)
+    shutil.rmtree(work, ignore_errors=True)
     return record
 
 

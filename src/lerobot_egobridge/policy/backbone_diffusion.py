@@ -9,28 +9,23 @@ loss and the denoising loss.
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import torch
 import torch.nn.functional as F
-from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.diffusion.modeling_diffusion import DiffusionModel
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
 from lerobot_egobridge.policy.backbone_transformer import load_resnet18_weights
-from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.configuration_egobridge import DIFFUSION_FIELDS, EgoBridgeConfig, human_key
 
 
 def diffusion_config(config: EgoBridgeConfig) -> DiffusionConfig:
-    """LeRobot's DiffusionConfig for this policy: every EgoBridgeConfig field that DiffusionConfig
-    also has (the "# Diffusion backbone." section) passes through by name, so each knob is defined
-    once, as LeRobot defines it. One observation step; ResNet-18 weights are loaded from a local
-    file by the backbone, never named to torchvision (nothing is downloaded)."""
-    own = {f.name for f in fields(PreTrainedConfig)}
-    shared = {f.name for f in fields(DiffusionConfig)} & {f.name for f in fields(config)} - own
-    knobs = {name: getattr(config, name) for name in shared}
+    """LeRobot's DiffusionConfig for this policy: the ``DIFFUSION_FIELDS`` of the config pass
+    through by name, so each knob means what LeRobot's DiffusionConfig says. One observation step;
+    ResNet-18 weights are loaded from a local file by the backbone, never named to torchvision
+    (nothing is downloaded)."""
+    knobs = {name: getattr(config, name) for name in DIFFUSION_FIELDS}
     for name in ("down_dims", "crop_shape"):  # JSON gives lists; DiffusionConfig wants tuples
         if knobs[name] is not None:
             knobs[name] = tuple(knobs[name])

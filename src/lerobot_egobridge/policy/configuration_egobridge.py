@@ -13,6 +13,23 @@ from lerobot_egobridge.alignment import ALIGNMENTS, PAIRINGS
 
 BACKBONES = ("transformer", "diffusion")
 ACTION_LAYOUTS = ("auto", "arms", "plain")
+# The "# Diffusion backbone." fields below: LeRobot's DiffusionConfig fields of the same names,
+# handed to it as they are (with n_action_steps).
+DIFFUSION_FIELDS = (
+    "n_action_steps",
+    "vision_backbone",
+    "crop_shape",
+    "crop_is_random",
+    "spatial_softmax_num_keypoints",
+    "use_group_norm",
+    "down_dims",
+    "kernel_size",
+    "n_groups",
+    "diffusion_step_embed_dim",
+    "noise_scheduler_type",
+    "num_train_timesteps",
+    "num_inference_steps",
+)
 HUMAN_PREFIX = "observation.human."
 """Human (source) batch keys live under this namespace so LeRobot's preprocessor keeps them."""
 

@@ -2,7 +2,7 @@
 
 Episodes are rolled out by the scripted expert in worker processes (seed order is
 kept, so a run is reproducible for a given ``--seed``), only successful ones are kept,
-and the main process writes them with LeRobot's own ``LeRobotDataset`` writer into a
+and the main process writes them through the plugin's dataset writer into a
 temp dir next to the target, renamed into place only when complete. Seeds start at
 ``DEMO_SEED``, above the evaluation protocol's [101, 9999], so demos never share an
 initial state with the evaluation episodes.

@@ -24,7 +24,6 @@ from lerobot_egobridge.evaluation import (
     evaluate_policy,
     protocol_seeds,
 )
-from lerobot_egobridge.pusht.env import EgoBridgePushTEnv
 
 
 class Actor(Protocol):
@@ -48,6 +47,8 @@ def run_actor_episodes(
     after every env reset and ``act()`` once per step.
     """
     from tqdm import tqdm
+
+    from lerobot_egobridge.pusht.env import EgoBridgePushTEnv
 
     env = EgoBridgePushTEnv(**{"obs_type": "state", **env_kwargs})
     actor = make_actor(env)

@@ -13,7 +13,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from lerobot_egobridge.viperx.rig import CAMERAS
+from lerobot_egobridge.viperx.rig import CAMERAS, FPS
 
 GYM_NAMESPACE = "lerobot_egobridge"
 TASKS = {"ViperXQuadrants-v0": ("quadrants", 300), "ViperXRelay-v0": ("relay", 600)}
@@ -34,7 +34,7 @@ class EgoBridgeViperXEnvConfig(EnvConfig):
     """Bimanual ViperX 300s, ego + wrist cameras, 14-d cartesian (ego frame) or joint actions."""
 
     task: str | None = "ViperXQuadrants-v0"
-    fps: int = 50
+    fps: int = FPS
     episode_length: int | None = None  # None: the task's own length (300 quadrants, 600 relay)
     action_mode: str = "cartesian"
     quadrants: list[int] = field(default_factory=lambda: [0, 1, 2, 3])

@@ -30,6 +30,7 @@ import weakref
 from typing import Any
 
 import gymnasium as gym
+import mujoco  # noqa: E402, I001  (after viperx.scene, which picks a headless GL backend)
 import numpy as np
 from gymnasium import spaces
 
@@ -46,8 +47,6 @@ from lerobot_egobridge.viperx.rig import (
 )
 from lerobot_egobridge.viperx.scene import TABLE_Z, SceneSpec, build_model, world_from_ego_cv
 from lerobot_egobridge.viperx.tasks import CUBE_HALF, Episode, cube_on_pad, make_task
-
-import mujoco  # noqa: E402, I001  (after viperx.scene, which picks a headless GL backend)
 
 SUBSTEPS = 10
 FINGER_RANGE = (0.021, 0.057)  # left_finger slide range (m); right_finger mirrors it

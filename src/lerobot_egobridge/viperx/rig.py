@@ -17,7 +17,6 @@ Pitch lies in [-pi/2, pi/2]; roll and yaw in (-pi, pi].
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 # Rig.
 FPS = 50  # control rate of the teleop stack and of the simulated rig (Hz)
@@ -141,6 +140,8 @@ def viperx_jacobian(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _pose_error(target: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """6-vector [position error, rotation-vector error] from pose to target, in the base frame."""
     dpos = target[:3, 3] - pose[:3, 3]
+    from scipy.spatial.transform import Rotation  # here, not at import: the env config (plugin start-up) reads rig names
+
     drot = Rotation.from_matrix(target[:3, :3] @ pose[:3, :3].T).as_rotvec()
     return np.concatenate([dpos, drot])
 
@@ -216,6 +217,8 @@ def pose_to_xyz_euler(pose: np.ndarray) -> np.ndarray:
     """(..., 4, 4) pose -> (..., 6) [x, y, z, roll, pitch, yaw] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
     pose = np.asarray(pose, dtype=float)
     flat = pose.reshape(-1, 4, 4)
+    from scipy.spatial.transform import Rotation
+
     euler = Rotation.from_matrix(flat[:, :3, :3]).as_euler("xyz")
     return np.concatenate([flat[:, :3, 3], euler], axis=-1).reshape(pose.shape[:-2] + (6,))
 
@@ -225,6 +228,8 @@ def xyz_euler_to_pose(vec: np.ndarray) -> np.ndarray:
     vec = np.asarray(vec, dtype=float)
     flat = vec.reshape(-1, 6)
     pose = np.zeros((flat.shape[0], 4, 4))
+    from scipy.spatial.transform import Rotation
+
     pose[:, :3, :3] = Rotation.from_euler("xyz", flat[:, 3:]).as_matrix()
     pose[:, :3, 3] = flat[:, :3]
     pose[:, 3, 3] = 1.0

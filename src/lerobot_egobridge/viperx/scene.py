@@ -21,7 +21,7 @@ import gym_aloha  # noqa: E402
 import mujoco  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from lerobot_egobridge.viperx.rig import EE_OFFSET  # noqa: E402
+from lerobot_egobridge.viperx.rig import ARMS, EE_OFFSET  # noqa: E402
 
 ASSETS = Path(__file__).parent / "assets"
 ALOHA_ASSETS = Path(gym_aloha.__file__).parent / "assets"
@@ -140,7 +140,7 @@ def _finish_arms(mj_spec: mujoco.MjSpec) -> None:
             joint.armature = 0.05
             joint.frictionloss = min(joint.frictionloss, 1.0)
             joint.damping = [2.0 if "finger" not in joint.name else 5.0, 0.0, 0.0]
-    for side in ("left", "right"):
+    for side in ARMS:
         gripper = mj_spec.body(f"vx300s_{side}/gripper_link")
         gripper.add_camera(
             name=f"wrist_{side}", pos=[-0.02, 0.0, 0.075], quat=_wrist_camera_quat(0.45), fovy=WRIST_FOVY_DEG

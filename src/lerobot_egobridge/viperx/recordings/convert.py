@@ -10,6 +10,7 @@ Ticks where a joint stream has a hole or a camera is older than the limit end th
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,9 +24,12 @@ from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.recordings.episode import (
     JointStream,
     RobotEpisode,
+    check_joint_limits,
     read_extrinsics,
 )
-from lerobot_egobridge.viperx.rig import CAMERAS, FPS, pose_to_xyz_euler, robot_features, viperx_fk
+from lerobot_egobridge.viperx.rig import ARMS, CAMERAS, FPS, pose_to_xyz_euler, robot_features, viperx_fk
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,9 @@ def plan_episode(episode: RobotEpisode, extrinsics: np.ndarray, opts: ViperxOpti
     end = min(ends)
     if end < start:
         raise EgoBridgeError(f"{path}: joint and camera streams do not overlap in time")
+    for role, streams in (("follower", episode.follower), ("leader", episode.leader)):
+        for arm, stream in zip(ARMS, streams, strict=True):
+            check_joint_limits(path, f"{role} {arm} joints", stream)
     period = 1e9 / FPS
     ticks = start + np.round(period * np.arange(int((end - start) // period) + 1)).astype(np.int64)
     gap = int(opts.max_joint_gap_ms * 1e6)
@@ -128,6 +135,8 @@ def convert_episode(job: tuple[Path, np.ndarray], dataset, show_progress: bool, 
     plan = plan_episode(episode, extrinsics, opts)
     task = opts.task or path.stem
     total = sum(e - s for s, e in plan.episodes)
+    if episode.truncated:
+        _log.warning(f"{path}: cut off mid-write (no intact end of file); converting the {total / FPS:.1f} s that were recorded intact")
     cache: dict[str, tuple[int, np.ndarray]] = {}
     with tqdm(total=total, desc=path.name, unit="frame", disable=not show_progress) as bar:
         for s, e in plan.episodes:
@@ -153,12 +162,28 @@ def convert_episode(job: tuple[Path, np.ndarray], dataset, show_progress: bool, 
         "episodes": len(plan.episodes),
         "dropped_ticks": plan.dropped_ticks,
         "max_camera_age_s": np.round(plan.age_s.max(axis=0), 4).tolist(),
+        "truncated": episode.truncated,
     }
+
+
+SUFFIXES = {"mcap": (".mcap",), "hdf5": (".hdf5", ".h5")}
+
+
+def infer_format(path: Path) -> str:
+    """The recording format of a file, or of the episode files in a folder (one format only)."""
+    if not path.exists():
+        raise EgoBridgeError(f"{path}: input not found")
+    names = [path] if path.is_file() else sorted(path.iterdir())
+    found = {fmt for p in names for fmt, suffixes in SUFFIXES.items() if p.suffix in suffixes}
+    if len(found) != 1:
+        what = "both .mcap and .hdf5 files" if found else "no .mcap/.hdf5/.h5 files"
+        raise EgoBridgeError(f"{path}: {what}; pass --format mcap or --format hdf5")
+    return found.pop()
 
 
 def find_recordings(path: Path, fmt: str) -> list[Path]:
     """One episode file, or the episode files of a folder in name order."""
-    suffixes = (".mcap",) if fmt == "mcap" else (".hdf5", ".h5")
+    suffixes = SUFFIXES[fmt]
     if path.is_file():
         return [path]
     if not path.is_dir():
@@ -178,6 +203,7 @@ def convert_recordings(
     *,
     workers: int = 1,
     overwrite: bool = False,
+    resume: bool = False,
 ) -> dict:
     """ViperX episode files -> one LeRobotDataset at ``out`` (all or nothing); returns its record."""
     import functools
@@ -185,7 +211,8 @@ def convert_recordings(
     from lerobot_egobridge.datasets.parts import DatasetSpec, convert_to_dataset
 
     extrinsics = read_extrinsics(extrinsics_path)
-    jobs = [(f, extrinsics) for f in find_recordings(source, opts.format)]
+    files = find_recordings(source, opts.format)
+    jobs = [(f, extrinsics) for f in files]
     spec = DatasetSpec(repo_id, FPS, robot_features(opts.image_hw, camera_age=True), "viperx_bimanual")
     record = {
         "converter": "convert-viperx",
@@ -193,4 +220,6 @@ def convert_recordings(
         "extrinsics": {"file": str(extrinsics_path), "T_base_camera": extrinsics.tolist()},
     }
     convert_one = functools.partial(convert_episode, opts=opts)
-    return convert_to_dataset(out, jobs, convert_one, spec, record, "episodes", workers=workers, overwrite=overwrite)
+    return convert_to_dataset(
+        out, jobs, convert_one, spec, record, "episodes", workers=workers, overwrite=overwrite, resume=resume
+    )

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_egobridge.errors import EgoBridgeError
-from lerobot_egobridge.viperx.rig import ARMS
+from lerobot_egobridge.viperx.rig import ARMS, JOINT_DIMS, JOINT_LIMITS
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,7 @@ class RobotEpisode:
     leader: tuple[JointStream, JointStream]  # [left, right] commanded joints -> actions
     cameras: dict[str, CameraStream]  # keys from CAMERAS
     timestamps_known: bool  # False for ALOHA HDF5 (implicit 50 Hz, camera ages unknown)
+    truncated: bool = False  # cut off mid-write: only the intact prefix was read
 
 
 def check_times(path: Path, what: str, times_ns: np.ndarray, min_step_ns: float = 1e5) -> None:
@@ -50,6 +51,37 @@ def check_times(path: Path, what: str, times_ns: np.ndarray, min_step_ns: float 
         raise EgoBridgeError(
             f"{path}: {what} timestamps step {np.median(steps):.0f} ns; expected nanoseconds (microseconds given?)"
         )
+
+
+JOINT_TOLERANCE_RAD = 0.1  # encoder noise and calibration offsets beyond the model's limits
+GRIPPER_RANGE = (-0.5, 1.5)  # normalised 0 = closed, 1 = open; a grasp may squeeze past "closed"
+
+
+def check_joint_limits(path: Path, what: str, stream: JointStream) -> None:
+    """Every sample within the ViperX 300's joint limits (the rig's model) and the gripper within
+    its normalised range: a value far outside means a unit or encoder error and a wrong action."""
+    lo = np.append(JOINT_LIMITS[:, 0] - JOINT_TOLERANCE_RAD, GRIPPER_RANGE[0])
+    hi = np.append(JOINT_LIMITS[:, 1] + JOINT_TOLERANCE_RAD, GRIPPER_RANGE[1])
+    bad = (stream.values < lo) | (stream.values > hi)
+    if not bad.any():
+        return
+    row, dim = (int(v) for v in np.argwhere(bad)[0])
+    value, name = float(stream.values[row, dim]), JOINT_DIMS[dim]
+    if dim == len(JOINT_DIMS) - 1:
+        raise EgoBridgeError(
+            f"{path}: {what} row {row}: gripper {value:.4g} is outside its range [0, 1] by more than half of it "
+            "(check the gripper calibration)"
+        )
+    column = stream.values[:, dim]
+    hint = ""
+    if np.all((np.radians(column) >= lo[dim]) & (np.radians(column) <= hi[dim])):
+        hint = " (the values look like degrees)"
+    elif column.min() >= 0 and column.max() <= 4095:
+        hint = " (the values look like raw encoder ticks, 0-4095)"
+    raise EgoBridgeError(
+        f"{path}: {what} row {row}: {name} = {value:.4g} rad is outside the ViperX 300 limit "
+        f"[{JOINT_LIMITS[dim, 0]:.3f}, {JOINT_LIMITS[dim, 1]:.3f}]{hint}"
+    )
 
 
 def read_extrinsics(path: Path) -> np.ndarray:

@@ -10,6 +10,7 @@ file's ``gripper`` metadata record, else the defaults below.
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -70,38 +71,65 @@ def _joint_values(path: Path, topic: str, message, role: str, gripper: dict[str,
     return raw
 
 
+def _read_gripper_calibration(reader, gripper: dict[str, float]) -> None:
+    """Update ``gripper`` from the bag's ``gripper`` metadata record, as far as the bag reads."""
+    for record in reader.iter_metadata():
+        if record.name == "gripper":
+            gripper.update({k: float(v) for k, v in record.metadata.items() if k in DEFAULT_GRIPPER})
+
+
 def read_mcap_episode(path: Path) -> RobotEpisode:
+    """Read an episode bag. A bag cut off mid-write (no footer: power loss, a full disk) is read as
+    far as its records are intact; ``RobotEpisode.truncated`` says so, and the converter warns."""
     from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from mcap.reader import NonSeekingReader, make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     joints: dict[tuple[str, str], list[tuple[int, np.ndarray]]] = {}
     images: dict[str, list[tuple[int, object]]] = {key: [] for key in _CAMERA_TOPIC}
     image_topics: dict[str, str] = {}
+
+    def sink(topic: str, message, decoded, gripper: dict[str, float]) -> None:
+        if m := _JOINT_TOPIC.search(topic):
+            role = "leader" if m["role"] in ("leader", "master") else "follower"
+            values = _joint_values(path, topic, decoded, role, gripper)
+            joints.setdefault((role, m["arm"]), []).append((_stamp(decoded, message.log_time), values))
+            return
+        for key, pattern in _CAMERA_TOPIC.items():
+            if pattern.search(topic) and hasattr(decoded, "data"):
+                if image_topics.setdefault(key, topic) != topic:
+                    raise EgoBridgeError(f"{path}: two topics map to camera {key}: {image_topics[key]}, {topic}")
+                images[key].append((_stamp(decoded, message.log_time), decoded))
+                return
+
+    readable = (McapError, EOFError, ValueError, OSError, KeyError, IndexError, AssertionError)
+    truncated = False
     try:
         with path.open("rb") as stream:
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
             gripper = dict(DEFAULT_GRIPPER)
-            for record in reader.iter_metadata():
-                if record.name == "gripper":
-                    gripper.update({k: float(v) for k, v in record.metadata.items() if k in DEFAULT_GRIPPER})
+            _read_gripper_calibration(reader, gripper)
             for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-                topic = channel.topic
-                if m := _JOINT_TOPIC.search(topic):
-                    role = "leader" if m["role"] in ("leader", "master") else "follower"
-                    values = _joint_values(path, topic, decoded, role, gripper)
-                    joints.setdefault((role, m["arm"]), []).append((_stamp(decoded, message.log_time), values))
-                    continue
-                for key, pattern in _CAMERA_TOPIC.items():
-                    if pattern.search(topic) and hasattr(decoded, "data"):
-                        if image_topics.setdefault(key, topic) != topic:
-                            raise EgoBridgeError(f"{path}: two topics map to camera {key}: {image_topics[key]}, {topic}")
-                        images[key].append((_stamp(decoded, message.log_time), decoded))
-                        break
+                sink(channel.topic, message, decoded, gripper)
     except EgoBridgeError:
         raise
-    except (McapError, EOFError, ValueError, OSError, KeyError, IndexError, AssertionError) as err:
-        raise EgoBridgeError(f"{path}: not a readable MCAP episode ({type(err).__name__}: {str(err)[:120]})") from None
+    except readable as err:
+        # No usable summary (a bag cut off mid-write): stream the records from the start and keep
+        # every intact one. The gripper calibration is written first, so a cut-off bag keeps it.
+        joints.clear()
+        image_topics.clear()
+        for samples in images.values():
+            samples.clear()
+        truncated = True
+        gripper = dict(DEFAULT_GRIPPER)
+        with contextlib.suppress(*readable), path.open("rb") as stream:
+            _read_gripper_calibration(NonSeekingReader(stream), gripper)
+        with contextlib.suppress(*readable), path.open("rb") as stream:
+            reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+                sink(channel.topic, message, decoded, gripper)
+        if not joints:
+            raise EgoBridgeError(f"{path}: not a readable MCAP episode ({type(err).__name__}: {str(err)[:120]})") from None
 
     streams: dict[str, tuple[JointStream, JointStream]] = {}
     for role in ("follower", "leader"):
@@ -125,4 +153,5 @@ def read_mcap_episode(path: Path) -> RobotEpisode:
         messages = [m for _, m in samples]
         topic = image_topics[key]
         cameras[key] = CameraStream(times, lambda i, msgs=messages, t=topic: _decode_image(path, t, msgs[i]))
-    return RobotEpisode(path, streams["follower"], streams["leader"], cameras, timestamps_known=True)
+    return RobotEpisode(path, streams["follower"], streams["leader"], cameras, timestamps_known=True, truncated=truncated)
+

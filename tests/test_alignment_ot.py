@@ -169,9 +169,9 @@ def test_joint_ot_loss_value_and_gradient_are_plan_weighted_costs() -> None:
     weight[out.pseudo_pairs, torch.arange(5)] = 0.2
     diff = z_h.detach()[:, None] - z_r.detach()[None]  # (n, m, d)
     shaped = weight * (diff**2).sum(-1)
-    torch.testing.assert_close(out.loss, (out.plan * shaped).sum())
+    torch.testing.assert_close(out.loss, 0.5 * (out.plan * shaped).sum())  # GeomLoss's cost |x - y|^2 / 2
     out.loss.backward()
-    coeff = (out.plan * weight)[..., None] * 2 * diff
+    coeff = (out.plan * weight)[..., None] * diff
     torch.testing.assert_close(z_h.grad, coeff.sum(1))
     torch.testing.assert_close(z_r.grad, -coeff.sum(0))
 
@@ -259,3 +259,33 @@ def test_pair_agreement_counts_matching_argmax() -> None:
     plan = torch.tensor([[0.3, 0.0, 0.1], [0.0, 0.2, 0.0], [0.03, 0.1, 0.27]])
     assert pair_agreement(plan, torch.tensor([0, 1, 2])) == pytest.approx(1.0)
     assert pair_agreement(plan, torch.tensor([0, 2, 0])) == pytest.approx(1 / 3)
+
+
+def test_scale_free_latent_w2_ignores_a_common_scale_and_still_sees_a_gap():
+    from lerobot_egobridge.alignment import latent_w2, scale_free_latent_w2
+
+    g = torch.Generator().manual_seed(0)
+    z_h, z_r = torch.randn(64, 1, 2, generator=g), torch.randn(64, 1, 2, generator=g) + 0.3
+    base = scale_free_latent_w2(z_h, z_r)
+    torch.testing.assert_close(scale_free_latent_w2(0.01 * z_h, 0.01 * z_r), base, rtol=1e-4, atol=1e-6)
+    assert latent_w2(0.01 * z_h, 0.01 * z_r) < 0.02 * latent_w2(z_h, z_r)  # raw W2 shrinks with the latents
+    assert scale_free_latent_w2(z_h, z_r + 5.0) > 2 * base
+
+
+@pytest.mark.parametrize("blur", [0.5, 1.0])
+def test_standard_ot_loss_is_on_geomloss_scale_in_value_and_gradient(blur) -> None:
+    """The paper's alpha was set with GeomLoss: our OT loss must equal SamplesLoss("sinkhorn", p=2)."""
+    gen = torch.Generator().manual_seed(21)
+    z_h = torch.randn(12, 3, generator=gen, dtype=torch.float64).requires_grad_()
+    z_r = (torch.randn(16, 3, generator=gen, dtype=torch.float64) + 0.7).requires_grad_()
+    ours = ot_loss(z_h, z_r, epsilon=blur_to_epsilon(blur)).loss
+    ours_grad = torch.autograd.grad(ours, (z_h, z_r))
+    theirs = SamplesLoss("sinkhorn", p=2, blur=blur, debias=False, scaling=0.99)(z_h, z_r)
+    theirs_grad = torch.autograd.grad(theirs, (z_h, z_r))
+    # GeomLoss returns the entropic dual value, <T, C> + eps KL(T | a x b); ours is <T, C>.
+    plan = ot_loss(z_h.detach(), z_r.detach(), epsilon=blur_to_epsilon(blur)).plan.double()
+    kl = (plan * (plan * 12 * 16).log()).sum()
+    torch.testing.assert_close(ours + blur**2 * kl, theirs, rtol=2e-3, atol=1e-4)
+    for a, b in zip(ours_grad, theirs_grad, strict=True):
+        assert float((a - b).norm() / b.norm()) < 0.02  # GeomLoss stops its epsilon-scaling a little early
+        assert float((2 * a - b).norm() / b.norm()) > 0.5  # the old, doubled scale is far off

@@ -12,7 +12,7 @@ from lerobot_egobridge.cli.demo import markdown_table
 from lerobot_egobridge.cotrain.runs import parse_step_logs
 
 VERBS = {"demo", "collect-pusht", "collect-pusht-mixture", "eval-pusht", "convert-aria", "make-sample",
-         "convert-viperx", "push", "collect-viperx", "presets"}
+         "convert-viperx", "push", "collect-viperx", "presets", "analyze"}
 
 
 def test_every_verb_is_registered():

@@ -366,7 +366,7 @@ VIPERX_CASES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
         "hdf5",
         lambda r: _edit_h5(r / H5_FILE, _replace_h5("observations/qpos", _degrees_in_arm_joints)),
         "episode_0.hdf5",
-        "shoulder = -55.00 rad is outside the ViperX 300 limit [-1.850, 1.257] (the values look like degrees)",
+        "row 0: shoulder = -50.88 rad is outside the ViperX 300 limit [-1.850, 1.257] (the values look like degrees)",
     ),
     "HDF5 waist reads 1e6 rad": (
         "hdf5",

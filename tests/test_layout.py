@@ -82,7 +82,7 @@ def test_the_policy_does_not_branch_on_its_backbone():
 
 
 GROUND = ("errors", "alignment", "datasets", "evaluation", "presets", "video_backend")
-DOMAINS = ("aria", "viperx", "pusht", "cotrain", "policy")
+DOMAINS = ("aria", "viperx", "pusht", "cotrain", "policy", "analysis")
 
 
 def test_arrows_run_from_the_cli_down_to_the_ground_never_back():

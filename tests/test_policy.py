@@ -115,10 +115,14 @@ def test_forward_routes_both_embodiments_and_logs_diagnostics(alignment):
         assert "align_loss" not in log
         torch.testing.assert_close(loss.item(), log["robot_bc"] + log["human_bc"], rtol=1e-5, atol=1e-6)
     else:
+        # MMD has its own weight (the paper's lambda_MMD = 1.0); the OT losses use alpha.
+        weight = cfg.mmd_weight if alignment == "mmd" else cfg.alpha
+        assert weight == (1.0 if alignment == "mmd" else cfg.alpha) and cfg.alpha != 1.0
         torch.testing.assert_close(
-            loss.item(), log["robot_bc"] + log["human_bc"] + cfg.alpha * log["align_loss"], rtol=1e-5, atol=1e-5
+            loss.item(), log["robot_bc"] + log["human_bc"] + weight * log["align_loss"], rtol=1e-5, atol=1e-5
         )
     assert ("pair_agreement" in log) == (alignment == "joint_ot")
+    assert "latent_w2_scale_free" in log
 
 
 def test_human_data_changes_the_loss_and_target_only_batches_still_train():

@@ -36,9 +36,17 @@ def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_p
         for cell in summary["ours"][method].values():
             assert cell["n_episodes"] == 2 and 0.0 <= cell["mean_reward"] <= 1.0 and 0.0 <= cell["success_rate"] <= 1.0
     assert summary["paper"]["EgoBridge"]["In-distribution"]["mean_reward"] == 0.7605
-    table = (out / "results.md").read_text()
-    assert table.count("\n| ") == 6 and "(paper 0.7605 \\| 53.00%)" in table
+    results_md = (out / "results.md").read_text()
+    table = results_md.split("## Alignment")[0]
+    assert table.count("\n| ") == 7 and "(paper 0.7605 \\| 53.00%)" in table and "| Hold still (reference) |" in table
+    for cell in [*(c for per in summary["ours"].values() for c in per.values()), *summary["hold_still"].values()]:
+        assert cell["mean_reward_ci"][0] <= cell["mean_reward"] <= cell["mean_reward_ci"][1]
+        assert cell["success_rate_ci"][0] <= cell["success_rate"] <= cell["success_rate_ci"][1]
+    assert all(summary["training"][m]["steps_per_s"] > 0 for m in methods)
     assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the alignment evidence of EgoBridge vs Co-train sits beside the table
+    assert list(summary["alignment"]) == ["EgoBridge", "Cotrain"] and "## Alignment" in results_md
+    assert all((out / "alignment" / f).is_file() for f in ("metrics.json", "tsne.png", "knn.png", "pairing.png"))
     # the human-co-trained runs saw the human dataset, target-only did not
     assert "egobridge co-training" in (out / "train_egobridge.log").read_text()
     assert "egobridge co-training" not in (out / "train_target_only.log").read_text()

@@ -31,9 +31,11 @@ def check_smoke_outputs(out: Path) -> None:
             assert error["n_episodes"] == 1 and error["n_frames"] > 0 and error["xyz_error_cm"] >= 0.0
         assert summary["training"][method]["train_wall_s"] > 0
         assert "robot_bc" in summary["training"][method]["final_log"]
-    table = (out / "results.md").read_text()
+    table = (out / "results.md").read_text().split("## Alignment")[0]
     assert table.count("\n| ") == 1 + len(METHODS)  # header + one row per method
     assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list(summary["alignment"]) == ["EgoBridge", "Co-train"] and "## Alignment" in (out / "results.md").read_text()
+    assert all((out / "alignment" / f).is_file() for f in ("metrics.json", "tsne.png", "knn.png", "pairing.png"))
     # the two co-trained runs saw the human dataset, target-only did not; only EgoBridge aligned
     assert "egobridge co-training" in (out / "train_egobridge.log").read_text()
     assert "egobridge co-training" in (out / "train_cotrain.log").read_text()

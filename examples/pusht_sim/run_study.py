@@ -39,10 +39,12 @@ class Scale:
     batch_size: int
     n_seeds: int
     episode_length: int
+    analyze_samples: int = 256  # frames per embodiment encoded for the alignment figures
 
 
 SCALES = {
-    "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20),
+    "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
+                   analyze_samples=48),
     "cpu": Scale(0.2, "egobridge_pusht_cpu", steps=500, batch_size=16, n_seeds=20, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }
@@ -89,6 +91,7 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     alignment, with_human = METHODS[method]
     run_dir = out / "train" / method.lower().replace(" ", "_")
     ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
+    timing = run_dir.parent / f"{run_dir.name}.time.json"
     if ckpt.is_dir():
         return ckpt
     cmd = [
@@ -100,8 +103,33 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     if with_human:
         cmd += ["--policy.human_repo_id=local/pusht_human", f"--policy.human_root={data / 'human'}"]
     run_dir.parent.mkdir(parents=True, exist_ok=True)
+    start = time.time()
     run(cmd, out / f"train_{run_dir.name}.log")
+    wall = time.time() - start
+    timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps": scale.steps,
+                                  "steps_per_s": round(scale.steps / wall, 3)}))  # fmt: skip
     return ckpt
+
+
+def training_time(out: Path, method: str) -> dict:
+    """Wall time and steps/s of the training run (start-up and checkpointing included)."""
+    timing = out / "train" / f"{method.lower().replace(' ', '_')}.time.json"
+    return json.loads(timing.read_text()) if timing.is_file() else {}
+
+
+def hold_still(out: Path, scale: Scale, setting: str) -> dict:
+    """The reference row: a pusher that never moves, on the same seeds and episode length."""
+    from lerobot_egobridge.evaluation import protocol_seeds
+    from lerobot_egobridge.pusht.protocol import HoldStill, run_actor_episodes
+
+    background, t_shape = SETTINGS[setting]
+    report = out / "eval" / f"hold_still__{background}_{t_shape}.json"
+    if not report.is_file():
+        env = {"pusher": "triangle", "background": background, "t_shape": t_shape}
+        result = run_actor_episodes(env, protocol_seeds(scale.n_seeds), HoldStill, scale.episode_length, progress=False)
+        report.parent.mkdir(parents=True, exist_ok=True)
+        report.write_text(json.dumps({"env": [background, t_shape], **result.to_dict()}))
+    return json.loads(report.read_text())
 
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
@@ -121,13 +149,21 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
     return json.loads(report.read_text())
 
 
-def markdown(results: dict, scale_name: str, scale: Scale) -> str:
-    head = "| Method | " + " | ".join(f"{s} (Mean Reward \\| SR)" for s in SETTINGS) + " |"
+def _cell(r: dict) -> str:
+    lo, hi = r["mean_reward_ci"]
+    slo, shi = r["success_rate_ci"]
+    return (f"{r['mean_reward']:.3f} [{lo:.3f}, {hi:.3f}] \\| {100 * r['success_rate']:.0f}% "
+            f"[{100 * slo:.0f}, {100 * shi:.0f}]")  # fmt: skip
+
+
+def markdown(results: dict, scale_name: str, scale: Scale, reference: dict | None = None) -> str:
+    head = "| Method | " + " | ".join(f"{s} (Mean Reward \\| SR, 95% CI)" for s in SETTINGS) + " |"
     lines = [
         f"# Push-T cross-embodiment study, scale `{scale_name}`",
         "",
         f"Ours: {scale.data_scale:g} x the paper's demos, preset `{scale.preset}`, {scale.steps} training steps at "
-        f"batch {scale.batch_size}, {scale.n_seeds} protocol seeds, episodes of {scale.episode_length} steps. "
+        f"batch {scale.batch_size}, {scale.n_seeds} protocol seeds (n = {scale.n_seeds} per cell), episodes of "
+        f"{scale.episode_length} steps; [lo, hi] = 95% bootstrap interval over the seeds. "
         "Paper: table 'adaptation' (130k steps, 100 seeds).",
         "",
         head,
@@ -138,14 +174,16 @@ def markdown(results: dict, scale_name: str, scale: Scale) -> str:
         for i, setting in enumerate(SETTINGS):
             ours = results[method][setting]
             paper_reward, paper_sr = PAPER[method][i]
-            cells.append(f"{ours['mean_reward']:.4f} \\| {100 * ours['success_rate']:.2f}% "
-                         f"(paper {paper_reward:.4f} \\| {paper_sr:.2f}%)")
+            cells.append(f"{_cell(ours)} (paper {paper_reward:.4f} \\| {paper_sr:.2f}%)")
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    if reference is not None:
+        lines.append("| Hold still (reference) | " + " | ".join(_cell(reference[s]) for s in SETTINGS) + " |")
     return "\n".join(lines) + "\n"
 
 
-def plot(results: dict, path: Path, scale_name: str) -> None:
-    """Bars are ours; a black tick over each bar marks the paper's value for that cell."""
+def plot(results: dict, path: Path, scale_name: str, reference: dict | None = None) -> None:
+    """Bars are ours with their 95% intervals; a black tick over each bar marks the paper's value for
+    that cell, a dotted line the hold-still reference."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -157,11 +195,16 @@ def plot(results: dict, path: Path, scale_name: str) -> None:
     width = 0.8 / len(METHODS)
     for ax, metric, label in ((axes[0], "mean_reward", "Mean Reward"), (axes[1], "success_rate", "SR (> 0.9)")):
         for i, method in enumerate(METHODS):
-            values = [results[method][s][metric] for s in SETTINGS]
+            values = np.array([results[method][s][metric] for s in SETTINGS])
+            ci = np.array([results[method][s][f"{metric}_ci"] for s in SETTINGS]).T
             at = x + (i - len(METHODS) / 2 + 0.5) * width
-            ax.bar(at, values, width, label=method)
+            ax.bar(at, values, width, label=method, yerr=np.abs(ci - values), capsize=2)
             paper = [v[0] if metric == "mean_reward" else v[1] / 100 for v in PAPER[method]]
             ax.scatter(at, paper, marker="_", s=120, color="black", label="paper" if i == 0 else None, zorder=3)
+        if reference is not None:
+            for j, s in enumerate(SETTINGS):
+                ax.hlines(reference[s][metric], j - 0.45, j + 0.45, colors="gray", linestyles=":",
+                          label="hold still" if j == 0 else None)  # fmt: skip
         ax.set_xticks(x, list(SETTINGS), fontsize=8)
         ax.set_ylim(0, 1)
         ax.set_title(f"{label} (scale {scale_name})")
@@ -190,25 +233,35 @@ def main(argv: list[str] | None = None) -> int:
     start = time.time()
     data = collect(out, scale, args.workers)
     results: dict[str, dict] = {}
+    ckpts: dict[str, Path] = {}
     for method in args.methods:
-        ckpt = train(out, data, scale, method, args.seed)
+        ckpt = ckpts[method] = train(out, data, scale, method, args.seed)
         results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
     if set(results) != set(METHODS):
         print(f"done: {', '.join(results)}; rerun without --methods for the full table", flush=True)
         return 0
     results = {method: results[method] for method in METHODS}
+    reference = {setting: hold_still(out, scale, setting) for setting in SETTINGS}
+    keys = ("mean_reward", "mean_reward_ci", "success_rate", "success_rate_ci", "success_95", "n_episodes")
     summary = {
         "scale": args.scale,
         "settings": asdict(scale),
         "wall_s": round(time.time() - start, 1),
-        "ours": {m: {s: {k: r[k] for k in ("mean_reward", "success_rate", "success_95", "n_episodes")}
-                     for s, r in per.items()} for m, per in results.items()},
+        "ours": {m: {s: {k: r[k] for k in keys} for s, r in per.items()} for m, per in results.items()},
+        "hold_still": {s: {k: r[k] for k in keys} for s, r in reference.items()},
+        "training": {m: training_time(out, m) for m in METHODS},
         "paper": {m: {s: {"mean_reward": v[0], "success_rate": v[1] / 100} for s, v in zip(SETTINGS, vals)}
                   for m, vals in PAPER.items()},
     }
+    from lerobot_egobridge.analysis import report
+
+    alignment = report.analyze(ckpts["EgoBridge"], data / "robot", data / "human", out / "alignment",
+                               compare=ckpts["Cotrain"], samples=scale.analyze_samples, names=("EgoBridge", "Cotrain"))
+    summary["alignment"] = alignment["metrics"]
     (out / "results.json").write_text(json.dumps(summary, indent=2))
-    (out / "results.md").write_text(markdown(summary["ours"], args.scale, scale))
-    plot(summary["ours"], out / "results.png", args.scale)
+    (out / "results.md").write_text(markdown(summary["ours"], args.scale, scale, summary["hold_still"]) + "\n"
+                                    + report.markdown(alignment, "alignment"))  # fmt: skip
+    plot(summary["ours"], out / "results.png", args.scale, summary["hold_still"])
     print((out / "results.md").read_text())
     print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'} in {summary['wall_s']} s")
     return 0

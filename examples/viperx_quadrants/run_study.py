@@ -304,8 +304,10 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, dict] = {}
     training: dict[str, dict] = {}
     errors: dict[str, dict] = {}
+    ckpts: dict[str, Path] = {}
     for method in METHODS:
         ckpt, training[method] = train(out, data, scale, method, args.seed)
+        ckpts[method] = ckpt
         results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
         errors[method] = {setting: action_error(out, ckpt, data, method, setting) for setting in SETTINGS}
     summary = {
@@ -320,8 +322,13 @@ def main(argv: list[str] | None = None) -> int:
         "training": training,
         "paper": {m: {"behaviour_generalisation_sr": v / 100} for m, v in PAPER.items()},
     }
+    from lerobot_egobridge.analysis import report
+
+    alignment = report.analyze(ckpts["EgoBridge"], data["robot"], data["human"], out / "alignment",
+                               compare=ckpts["Co-train"], samples=256, names=("EgoBridge", "Co-train"))
+    summary["alignment"] = alignment["metrics"]
     (out / "results.json").write_text(json.dumps(summary, indent=2))
-    (out / "results.md").write_text(markdown(summary, args.scale, scale))
+    (out / "results.md").write_text(markdown(summary, args.scale, scale) + "\n" + report.markdown(alignment, "alignment"))
     plot(summary, out / "results.png", args.scale)
     print((out / "results.md").read_text())
     print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'} in {summary['wall_s']} s")

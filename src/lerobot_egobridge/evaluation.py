@@ -34,6 +34,25 @@ def protocol_seeds(n: int = N_SEEDS, generator_seed: int = GENERATOR_SEED) -> li
     return [int(s) for s in rng.choice(np.arange(SEED_LOW, SEED_HIGH + 1), size=n, replace=False)]
 
 
+def bootstrap_ci(values: Sequence[float], level: float = 0.95, n_resamples: int = 10_000, seed: int = 0) -> list[float]:
+    """Percentile bootstrap interval of the mean over episodes (seeds resampled with replacement)."""
+    v = np.asarray(values, dtype=np.float64)
+    means = np.random.default_rng(seed).choice(v, size=(n_resamples, len(v)), replace=True).mean(axis=1)
+    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return [float(lo), float(hi)]
+
+
+def wilson_interval(successes: int, n: int, level: float = 0.95) -> list[float]:
+    """Wilson score interval of a success rate: sensible at 0/n and n/n, where the normal one is not."""
+    from scipy.stats import norm
+
+    z = float(norm.ppf((1 + level) / 2))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return [float(max(0.0, centre - half)), float(min(1.0, centre + half))]
+
+
 @dataclass
 class ProtocolResult:
     """Per-episode outcomes and the paper's summary numbers."""
@@ -57,10 +76,13 @@ class ProtocolResult:
         return float(np.mean(self.successes_95))
 
     def summary(self) -> dict:
+        """The paper's numbers with 95% bootstrap intervals over the episodes (seeds)."""
         return {
             "n_episodes": len(self.seeds),
             "mean_reward": self.mean_reward,
+            "mean_reward_ci": bootstrap_ci(self.max_rewards),
             "success_rate": self.success_rate,
+            "success_rate_ci": bootstrap_ci(np.asarray(self.max_rewards) > SR_REWARD),
             "success_95": self.success_95,
         }
 

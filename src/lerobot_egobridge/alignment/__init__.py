@@ -5,7 +5,7 @@
 """
 
 from lerobot_egobridge.alignment.costs import pairwise_mse, squared_distances
-from lerobot_egobridge.alignment.diagnostics import latent_w2, pair_agreement
+from lerobot_egobridge.alignment.diagnostics import latent_w2, pair_agreement, scale_free_latent_w2
 from lerobot_egobridge.alignment.dtw import pairwise_dtw, sakoe_chiba_band
 from lerobot_egobridge.alignment.losses import (
     ALIGNMENTS,
@@ -36,6 +36,7 @@ __all__ = [
     "pairwise_dtw",
     "pairwise_mse",
     "sakoe_chiba_band",
+    "scale_free_latent_w2",
     "sinkhorn_plan",
     "squared_distances",
 ]

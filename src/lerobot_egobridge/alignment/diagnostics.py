@@ -47,3 +47,17 @@ def pair_agreement(plan: Tensor, pseudo_pairs: Tensor) -> float:
             f"plan (n, m) and pseudo_pairs (m,) expected, got {tuple(plan.shape)}, {tuple(pseudo_pairs.shape)}"
         )
     return float((plan.argmax(dim=0) == pseudo_pairs.to(plan.device)).float().mean())
+
+
+@torch.no_grad()
+def scale_free_latent_w2(z_h: Tensor, z_r: Tensor) -> Tensor:
+    """:func:`latent_w2` of the latents standardised by their pooled per-dimension mean and std.
+
+    Raw W2 falls when every latent merely shrinks (the trunk ends in a LayerNorm with a learnable
+    scale); this one does not change when both sets are scaled alike, so it only falls when the
+    two sets come together relative to their spread.
+    """
+    zh, zr = z_h.flatten(1), z_r.flatten(1)
+    pooled = torch.cat([zh, zr])
+    mean, std = pooled.mean(0), pooled.std(0, unbiased=False).clamp_min(1e-12)
+    return latent_w2((zh - mean) / std, (zr - mean) / std)

@@ -3,7 +3,11 @@
 ``joint_ot_loss`` is EgoBridge (Algorithm 1, lines 6-20); ``ot_loss`` and ``mmd_loss``
 are the paper's Sim PushT baselines (marginal OT and Gaussian MMD).
 
-Gradients of the OT losses: the loss is sum_ij T_ij C~_ij with T the entropic plan of
+Scale: the OT losses use GeomLoss's p=2 ground cost |x - y|^2 / 2, so a weight set for
+``geomloss.SamplesLoss("sinkhorn", p=2)`` (the paper's alpha) means the same here. Plans are
+computed on |x - y|^2 with ``epsilon = blur_to_epsilon(blur)``, which is the same plan.
+
+Gradients of the OT losses: the loss is sum_ij T_ij C~_ij / 2 with T the entropic plan of
 C~ computed without autograd. By the envelope theorem the derivative of the entropic
 OT value min_T <T, C> - eps H(T) with respect to C is T* itself, so holding T fixed in
 backward gives that value's gradient; it reaches the latents only through C~.
@@ -65,7 +69,7 @@ def joint_ot_loss(
     pairing: str = "dtw",
     window: int | None = None,
 ) -> AlignmentResult:
-    """EgoBridge joint OT loss sum_ij T_ij C~_ij on n human and m robot samples.
+    """EgoBridge joint OT loss sum_ij T_ij C~_ij / 2 on n human and m robot samples.
 
     a_h (n, T1, D) and a_r (m, T2, D) are ground-truth action chunks in a shared
     space (the caller picks and normalises the dims). C~ is ||z_h_i - z_r_j||^2, times
@@ -86,7 +90,7 @@ def joint_ot_loss(
     weight[pairs, torch.arange(zr.shape[0], device=dist.device)] = discount
     shaped = dist * weight
     plan = sinkhorn_plan(shaped.detach(), epsilon)
-    return AlignmentResult(loss=(plan * shaped).sum(), plan=plan, pseudo_pairs=pairs)
+    return AlignmentResult(loss=0.5 * (plan * shaped).sum(), plan=plan, pseudo_pairs=pairs)
 
 
 def ot_loss(z_h: Tensor, z_r: Tensor, *, epsilon: float) -> AlignmentResult:
@@ -94,7 +98,7 @@ def ot_loss(z_h: Tensor, z_r: Tensor, *, epsilon: float) -> AlignmentResult:
     zh, zr = _flatten_latents(z_h, z_r)
     dist = squared_distances(zh, zr)
     plan = sinkhorn_plan(dist.detach(), epsilon)
-    return AlignmentResult(loss=(plan * dist).sum(), plan=plan)
+    return AlignmentResult(loss=0.5 * (plan * dist).sum(), plan=plan)
 
 
 @torch.no_grad()
@@ -138,12 +142,16 @@ class AlignmentLoss:
     (plain co-training, no term). Calling it returns an :class:`AlignmentResult`, or None for
     ``none``.
 
+    alpha: weight of the OT losses in the objective; mmd_weight: weight of MMD (the paper's
+    baselines appendix gives MMD its own lambda_MMD = 1.0); ``weight`` is the one that applies.
     discount: lambda on the pseudo-pair costs (joint_ot). blur: GeomLoss-style blur of the OT
     losses (epsilon = ``blur_to_epsilon(blur)``). pairing / window: how pseudo-pairs are found
     (joint_ot). mmd_sigma: RBF bandwidth, None = median heuristic (mmd).
     """
 
     name: str = "joint_ot"
+    alpha: float = 0.7
+    mmd_weight: float = 1.0
     discount: float = 0.1
     blur: float = 0.05
     pairing: str = "dtw"
@@ -156,10 +164,15 @@ class AlignmentLoss:
         if self.pairing not in PAIRINGS:
             raise ValueError(f"pairing must be one of {', '.join(PAIRINGS)}, got {self.pairing!r}")
 
+    @property
+    def weight(self) -> float:
+        """The weight of this loss in the objective (0 for ``none``)."""
+        return getattr(self, _ROUTINES[self.name][1]) if _ROUTINES[self.name] else 0.0
+
     def __call__(self, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult | None:
         """z_h (n, ...), z_r (m, ...) latents; a_h, a_r their action chunks in a shared space."""
         routine = _ROUTINES[self.name]
-        return None if routine is None else routine(self, z_h, z_r, a_h, a_r)
+        return None if routine is None else routine[0](self, z_h, z_r, a_h, a_r)
 
 
 def _joint_ot(loss: AlignmentLoss, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor) -> AlignmentResult:
@@ -177,11 +190,11 @@ def _mmd(loss: AlignmentLoss, z_h: Tensor, z_r: Tensor, a_h: Tensor, a_r: Tensor
     return mmd_loss(z_h, z_r, sigma=loss.mmd_sigma)
 
 
-# The one table from a config name to its routine.
-_ROUTINES: dict[str, Callable[..., AlignmentResult] | None] = {
-    "joint_ot": _joint_ot,
-    "ot": _ot,
-    "mmd": _mmd,
+# The one table from a config name to its routine and the name of its weight.
+_ROUTINES: dict[str, tuple[Callable[..., AlignmentResult], str] | None] = {
+    "joint_ot": (_joint_ot, "alpha"),
+    "ot": (_ot, "alpha"),
+    "mmd": (_mmd, "mmd_weight"),
     "none": None,
 }
 ALIGNMENTS: tuple[str, ...] = tuple(_ROUTINES)

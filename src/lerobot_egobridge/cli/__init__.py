@@ -25,6 +25,7 @@ VERB_MODULES: tuple[str, ...] = (
     "lerobot_egobridge.cli.aria",
     "lerobot_egobridge.cli.samples",
     "lerobot_egobridge.cli.hub",
+    "lerobot_egobridge.cli.analyze",
 )
 
 

@@ -64,7 +64,12 @@ def _datasets_hook(original):
     def make_train_eval_datasets(cfg):
         global _pending
         if not _wants_cotraining(cfg):
-            return original(cfg)
+            if not (isinstance(getattr(cfg, "policy", None), EgoBridgeConfig) and cfg.policy.cache_frames):
+                return original(cfg)
+            from lerobot_egobridge.cotrain.frame_cache import CachedItems
+
+            train, evaluation = original(cfg)  # target-only egobridge with its frames cached
+            return CachedItems(train, list(train.meta.camera_keys)), evaluation
         if lerobot.__version__ != SUPPORTED_LEROBOT:
             raise RuntimeError(
                 f"lerobot-egobridge co-training supports lerobot=={SUPPORTED_LEROBOT}, found {lerobot.__version__}"
@@ -85,6 +90,11 @@ def _datasets_hook(original):
             tolerance_s=cfg.tolerance_s,
         )
         robot_train, robot_eval = original(cfg)
+        if policy.cache_frames:
+            from lerobot_egobridge.cotrain.frame_cache import CachedItems
+
+            robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys))
+            human = CachedItems(human, list(human.meta.camera_keys))
         try:
             ego = pick_ego_camera(list(robot_train.meta.camera_keys), policy.ego_camera)
         except ValueError as err:

@@ -46,6 +46,38 @@ def diffusion_config(config: EgoBridgeConfig) -> DiffusionConfig:
     )
 
 
+class SmallConvTrunk(nn.Sequential):
+    """A CPU-sized image trunk in place of ResNet-18's conv stages (~0.1 M parameters, ~15x cheaper
+    per image on 2 cores): three stride-2 convolutions and one stride-1, GroupNorm + ReLU, so a
+    96x96 frame becomes a 12x12 map for LeRobot's spatial-softmax keypoints."""
+
+    def __init__(self, channels: tuple[int, ...] = (32, 64, 64, 64)):
+        layers: list[nn.Module] = []
+        c_in = 3
+        for i, c in enumerate(channels):
+            kernel, stride = (5, 2) if i == 0 else (3, 2 if i < 3 else 1)
+            layers += [nn.Conv2d(c_in, c, kernel, stride, padding=kernel // 2), nn.GroupNorm(8, c), nn.ReLU()]
+            c_in = c
+        super().__init__(*layers)
+
+
+def _rgb_encoders(net: DiffusionModel) -> list[nn.Module]:
+    encoder = net.rgb_encoder
+    return list(encoder) if isinstance(encoder, nn.ModuleList) else [encoder]
+
+
+def _use_small_conv(encoder: nn.Module, config: DiffusionConfig) -> None:
+    """Swap an encoder's ResNet trunk for :class:`SmallConvTrunk`, and size its keypoint pool anew."""
+    from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
+    from lerobot.policies.utils import get_output_shape
+
+    channels, *hw = next(iter(config.image_features.values())).shape
+    hw = config.crop_shape or hw
+    encoder.backbone = SmallConvTrunk()
+    feature_map = get_output_shape(encoder.backbone, (1, channels, *hw))[1:]
+    encoder.pool = SpatialSoftmax(feature_map, num_kp=config.spatial_softmax_num_keypoints)
+
+
 class DiffusionBackbone(nn.Module):
     """f_phi = image encoder || state (shared by both embodiments), pi_theta = the UNet denoiser.
 
@@ -57,8 +89,11 @@ class DiffusionBackbone(nn.Module):
         self.config = diffusion_config(config)
         self.ego_camera = config.resolved_ego_camera()
         self.net = DiffusionModel(self.config)
-        if config.pretrained_backbone_weights:
-            load_resnet18_weights(self.net.rgb_encoder[0].backbone, config.pretrained_backbone_weights)
+        for encoder in _rgb_encoders(self.net):
+            if config.image_encoder == "small_conv":
+                _use_small_conv(encoder, self.config)
+            elif config.pretrained_backbone_weights:
+                load_resnet18_weights(encoder.backbone, config.pretrained_backbone_weights)
 
     def _encode(self, image: Tensor, state: Tensor) -> Tensor:
         """z: (B, global_cond_dim) from a (B, C, H, W) image and a (B, d) state."""

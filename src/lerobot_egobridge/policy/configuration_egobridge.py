@@ -12,6 +12,7 @@ from lerobot.optim.schedulers import DiffuserSchedulerConfig
 from lerobot_egobridge.alignment import ALIGNMENTS, PAIRINGS
 
 BACKBONES = ("transformer", "diffusion")
+IMAGE_ENCODERS = ("resnet", "small_conv")
 ACTION_LAYOUTS = ("auto", "arms", "plain")
 # The "# Diffusion backbone." fields below: LeRobot's DiffusionConfig fields of the same names,
 # handed to it as they are (with n_action_steps).
@@ -72,6 +73,8 @@ class EgoBridgeConfig(PreTrainedConfig):
         human_action_dims: for each human action dim, the robot action dim it supervises (the human
             only records hand xyz). None infers it: human 3 -> robot 7 gives [0, 1, 2]; 6 -> 14 gives
             [0, 1, 2, 7, 8, 9]; equal sizes give the identity (Push-T).
+        cache_frames: keep every decoded item in memory after its first read (both datasets), so
+            video is decoded once per run; for datasets that fit in RAM (the CPU presets).
         ego_camera: the camera key shared by both embodiments (shared vision stem). None picks
             ``observation.images.ego`` or the only camera. Every other robot camera gets its own
             wrist stem.
@@ -85,7 +88,9 @@ class EgoBridgeConfig(PreTrainedConfig):
             SmoothL1 gripper + 0.5 MSE euler); "plain" = SmoothL1 on every dim; "auto" = "arms"
             when the action size is a multiple of 7.
     Model (diffusion backbone, appendix "Sim PushT"): LeRobot's own DiffusionModel; z is its global
-        conditioning (image features || state). vision_backbone, crop_shape, crop_is_random,
+        conditioning (image features || state). image_encoder: "resnet" (LeRobot's encoder on
+        ``vision_backbone``) or "small_conv" (a CPU-sized trunk under the same keypoint pool).
+        vision_backbone, crop_shape, crop_is_random,
         spatial_softmax_num_keypoints, use_group_norm, down_dims, kernel_size, n_groups,
         diffusion_step_embed_dim, noise_scheduler_type (DDPM or DDIM), num_train_timesteps,
         num_inference_steps (None = num_train_timesteps) mean what they mean in LeRobot's
@@ -93,7 +98,9 @@ class EgoBridgeConfig(PreTrainedConfig):
     Alignment (Algorithm 1):
         alignment: joint_ot (EgoBridge), ot (Standard OT), mmd, none (co-train).
         pairing: dtw or mse (ablation) for the joint_ot pseudo-pairs.
-        alpha: weight of the alignment loss. dtw_discount: lambda on pseudo-pair costs.
+        alpha: weight of the OT alignment losses (joint_ot, ot), on GeomLoss's scale (cost
+            |x - y|^2 / 2), as the paper sets it. mmd_weight: weight of MMD (paper: lambda_MMD = 1.0).
+        dtw_discount: lambda on pseudo-pair costs.
         sinkhorn_blur: GeomLoss-style blur; epsilon = 2 * blur**2 on our |x - y|^2 cost.
         dtw_window: optional Sakoe-Chiba band (steps). mmd_sigma: RBF bandwidth, None = median.
     ema_power: keep an exponential moving average of the weights with this warm-up power (paper sim:
@@ -122,6 +129,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     human_features: dict[str, PolicyFeature] = field(default_factory=dict)
     human_action_dims: list[int] | None = None
     ego_camera: str | None = None
+    cache_frames: bool = False
 
     # Backbone.
     backbone: str = "transformer"
@@ -142,7 +150,8 @@ class EgoBridgeConfig(PreTrainedConfig):
     dropout: float = 0.1
     action_layout: str = "auto"
 
-    # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names).
+    # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names, but image_encoder).
+    image_encoder: str = "resnet"
     vision_backbone: str = "resnet18"
     crop_shape: tuple[int, int] | None = None
     crop_is_random: bool = True
@@ -160,6 +169,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     alignment: str = "joint_ot"
     pairing: str = "dtw"
     alpha: float = 0.7
+    mmd_weight: float = 1.0
     dtw_discount: float = 0.1
     sinkhorn_blur: float = 0.05
     dtw_window: int | None = None
@@ -180,6 +190,9 @@ class EgoBridgeConfig(PreTrainedConfig):
         self._check_choice("alignment", ALIGNMENTS)
         self._check_choice("pairing", PAIRINGS)
         self._check_choice("backbone", BACKBONES)
+        self._check_choice("image_encoder", IMAGE_ENCODERS)
+        if self.image_encoder == "small_conv" and self.pretrained_backbone_weights:
+            raise ValueError("egobridge: pretrained_backbone_weights are ResNet-18 weights; image_encoder=small_conv has none")
         self._check_choice("action_layout", ACTION_LAYOUTS)
         if self.n_obs_steps != 1:
             raise ValueError(f"egobridge uses one observation step (paper); got n_obs_steps={self.n_obs_steps}")

@@ -9,7 +9,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
 
-from lerobot_egobridge.alignment import AlignmentLoss, latent_w2, pair_agreement
+from lerobot_egobridge.alignment import AlignmentLoss, latent_w2, pair_agreement, scale_free_latent_w2
 from lerobot_egobridge.policy.backbone_diffusion import DiffusionBackbone
 from lerobot_egobridge.policy.backbone_transformer import EgoBridgeTransformer
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
@@ -41,6 +41,8 @@ class EgoBridgePolicy(PreTrainedPolicy):
         self.ema = EMA(self.model, config.ema_power) if config.ema_power else None
         self.alignment = AlignmentLoss(
             config.alignment,
+            alpha=config.alpha,
+            mmd_weight=config.mmd_weight,
             discount=config.dtw_discount,
             blur=config.sinkhorn_blur,
             pairing=config.pairing,
@@ -101,10 +103,11 @@ class EgoBridgePolicy(PreTrainedPolicy):
         loss = robot_bc + human_bc
         align = self.alignment(z_h, z_r, batch[human_key(ACTION)], batch[ACTION][..., self.human_dims])
         if align is not None:
-            loss = loss + self.config.alpha * align.loss
+            loss = loss + self.alignment.weight * align.loss
             log["align_loss"] = align.loss.item()
             if align.plan is not None and align.pseudo_pairs is not None:
                 log["pair_agreement"] = pair_agreement(align.plan, align.pseudo_pairs)
         log["human_bc"] = human_bc.item()
         log["latent_w2"] = latent_w2(z_h.detach(), z_r.detach()).item()
+        log["latent_w2_scale_free"] = scale_free_latent_w2(z_h.detach(), z_r.detach()).item()
         return loss, log

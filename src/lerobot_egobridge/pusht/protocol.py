@@ -70,6 +70,20 @@ def run_actor_episodes(
     return ProtocolResult(list(map(int, seeds)), rewards, successes, steps)
 
 
+class HoldStill:
+    """The reference every policy must beat: the pusher stays where the episode starts, so the
+    reward is only the block's initial overlap with its goal."""
+
+    def __init__(self, env) -> None:
+        self.env = env
+
+    def reset(self) -> None:
+        self.target = np.array(self.env.agent.position, dtype=np.float64)
+
+    def act(self) -> np.ndarray:
+        return self.target
+
+
 def evaluate_checkpoint(
     policy_path: Path,
     pusher: str,

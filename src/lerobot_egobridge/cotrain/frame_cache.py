@@ -1,0 +1,52 @@
+"""Decode each frame once: a dataset whose items are kept in memory after their first read.
+
+On a CPU, decoding video costs about as much as a small network's training step, and a run of
+thousands of steps reads every frame many times. ``CachedItems`` keeps each item (images as
+uint8, exactly recoverable since they were decoded from uint8) in the process that read it. It
+is opt-in (``--policy.cache_frames=true``) because a large multi-camera dataset does not fit.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+
+class CachedItems(torch.utils.data.Dataset):
+    """Wraps a map-style dataset; everything but ``__getitem__`` is the wrapped dataset's."""
+
+    def __init__(self, dataset: Any, image_keys: list[str]):
+        self.dataset = dataset
+        self.image_keys = set(image_keys)
+        self._items: dict[int, dict[str, Any]] = {}
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "dataset":  # not set yet (unpickling): never recurse
+            raise AttributeError(name)
+        return getattr(self.dataset, name)
+
+    def _pack(self, item: dict[str, Any]) -> dict[str, Any]:
+        packed = dict(item)
+        for key in self.image_keys & item.keys():
+            value = item[key]
+            if value.is_floating_point():
+                packed[key] = (value * 255.0).round_().to(torch.uint8)
+                packed.setdefault("_float_images", []).append(key)
+        return packed
+
+    @staticmethod
+    def _unpack(packed: dict[str, Any]) -> dict[str, Any]:
+        item = {k: v for k, v in packed.items() if k != "_float_images"}
+        for key in packed.get("_float_images", ()):
+            item[key] = packed[key].to(torch.float32) / 255.0
+        return item
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        index = int(index)
+        if index not in self._items:
+            self._items[index] = self._pack(self.dataset[index])
+        return self._unpack(self._items[index])

@@ -334,7 +334,7 @@ VIPERX_CASES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
         "episode_0.mcap",
         "expected nanoseconds",
     ),
-    "truncated HDF5": ("hdf5", lambda r: _truncate(r / H5_FILE, 0.5), "episode_0.hdf5", ""),
+    "truncated HDF5": ("hdf5", lambda r: _truncate(r / H5_FILE, 0.5), "episode_0.hdf5", "HDF5 file cut short"),
     "HDF5 without qpos": (
         "hdf5",
         lambda r: _edit_h5(r / H5_FILE, lambda f: f.__delitem__("observations/qpos")),

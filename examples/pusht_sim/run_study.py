@@ -91,7 +91,7 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     alignment, with_human = METHODS[method]
     run_dir = out / "train" / method.lower().replace(" ", "_")
     ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
-    timing = run_dir.parent / f"{run_dir.name}.time.json"
+    timing = out / f"train_{run_dir.name}.time.json"
     if ckpt.is_dir():
         return ckpt
     cmd = [
@@ -113,7 +113,7 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
 
 def training_time(out: Path, method: str) -> dict:
     """Wall time and steps/s of the training run (start-up and checkpointing included)."""
-    timing = out / "train" / f"{method.lower().replace(' ', '_')}.time.json"
+    timing = out / f"train_{method.lower().replace(' ', '_')}.time.json"
     return json.loads(timing.read_text()) if timing.is_file() else {}
 
 
@@ -129,7 +129,7 @@ def hold_still(out: Path, scale: Scale, setting: str) -> dict:
         result = run_actor_episodes(env, protocol_seeds(scale.n_seeds), HoldStill, scale.episode_length, progress=False)
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(json.dumps({"env": [background, t_shape], **result.to_dict()}))
-    return json.loads(report.read_text())
+    return _summary(json.loads(report.read_text()))
 
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
@@ -146,7 +146,14 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(10, scale.n_seeds))
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(json.dumps({"policy_path": str(ckpt), "env": [background, t_shape], **result.to_dict()}))
-    return json.loads(report.read_text())
+    return _summary(json.loads(report.read_text()))
+
+
+def _summary(report: dict) -> dict:
+    """The protocol numbers from a report's per-episode values (reports cached by earlier versions too)."""
+    from lerobot_egobridge.evaluation import ProtocolResult
+
+    return {**report, **ProtocolResult(**report["episodes"]).summary()}
 
 
 def _cell(r: dict) -> str:

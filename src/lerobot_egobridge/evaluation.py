@@ -76,13 +76,15 @@ class ProtocolResult:
         return float(np.mean(self.successes_95))
 
     def summary(self) -> dict:
-        """The paper's numbers with 95% bootstrap intervals over the episodes (seeds)."""
+        """The paper's numbers with 95% intervals over the episodes (seeds): bootstrap for the Mean
+        Reward, Wilson for the success rate."""
         return {
             "n_episodes": len(self.seeds),
             "mean_reward": self.mean_reward,
             "mean_reward_ci": bootstrap_ci(self.max_rewards),
             "success_rate": self.success_rate,
-            "success_rate_ci": bootstrap_ci(np.asarray(self.max_rewards) > SR_REWARD),
+            # Wilson, not the bootstrap: a bootstrap of 0/n is [0, 0], which no one should read as certainty.
+            "success_rate_ci": wilson_interval(int(np.sum(np.asarray(self.max_rewards) > SR_REWARD)), len(self.seeds)),
             "success_95": self.success_95,
         }
 

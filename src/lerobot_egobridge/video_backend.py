@@ -11,9 +11,8 @@ import logging
 
 LOGGER = "lerobot.utils.import_utils"
 MESSAGE = (
-    "torchcodec cannot load FFmpeg's shared libraries, so video is decoded with pyav (about 2x slower); "
-    "install them with ./dev.sh setup or apt-get install libavcodec59 libavformat59 libavutil57 libswscale6 "
-    "libswresample4 libavdevice59 libavfilter8"
+    "torchcodec cannot be loaded (usually: FFmpeg's shared libraries are missing), so video is decoded with "
+    "pyav (about 2x slower); ./dev.sh setup installs them on Debian 12 (libavcodec59 and friends)"
 )
 
 

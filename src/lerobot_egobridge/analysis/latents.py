@@ -3,7 +3,8 @@
 Frames come through the co-training dataset (robot frame + human frame under
 ``observation.human.*``, human chunks resampled to the policy's chunk size) and the checkpoint's
 own preprocessor (per-embodiment normalisation), then through the acting weights (the EMA copy
-when there is one) of the shared encoder.
+when there is one) of the shared encoder in eval mode (centre crop, no dropout): the latents the
+policy acts from.
 """
 
 from __future__ import annotations
@@ -37,11 +38,13 @@ class Latents:
     human_frames: np.ndarray
     robot_tasks: list[str]
     human_tasks: list[str]
+    pairing: str = "dtw"
+    dtw_window: int | None = None
 
 
 def _to_uint8(image: torch.Tensor) -> np.ndarray:
     array = image.permute(1, 2, 0).numpy()
-    return array if array.dtype == np.uint8 else (np.clip(array, 0, 1) * 255).astype(np.uint8)
+    return array if array.dtype == np.uint8 else np.round(np.clip(array, 0, 1) * 255).astype(np.uint8)
 
 
 def encode(
@@ -72,6 +75,7 @@ def encode(
     policy, cfg, pre, _ = load_checkpoint(str(policy_path), ds_meta=robot.meta)
     model = policy.ema.average if policy.ema is not None else policy.model
     dims = policy.human_dims
+    tasks = human.meta.tasks.sort_values("task_index").index.tolist()
 
     n = min(samples, len(robot), len(human))
     rng = np.random.default_rng(seed)
@@ -90,7 +94,7 @@ def encode(
                 batch[key] = batch[key].float() / 255.0
         batch["task"] = [it.get("task", "") for it in items]
         out["tr"] += batch["task"]
-        out["th"] += [str(human.meta.tasks.index[int(human.hf_dataset[int(h)]["task_index"])]) for h in
+        out["th"] += [str(tasks[int(human.hf_dataset[int(h)]["task_index"])]) for h in
                       human_idx[start : start + batch_size]]  # fmt: skip
         with torch.no_grad():
             normed = pre(batch)
@@ -109,4 +113,6 @@ def encode(
         human_frames=np.stack(out["fh"]),
         robot_tasks=out["tr"],
         human_tasks=out["th"],
+        pairing=cfg.pairing,
+        dtw_window=cfg.dtw_window,
     )

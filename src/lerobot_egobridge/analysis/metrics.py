@@ -61,11 +61,17 @@ def knn_mixing(robot: np.ndarray, human: np.ndarray, k: int = 10) -> dict[str, f
 
 
 def pseudo_pair_agreement(
-    robot: np.ndarray, human: np.ndarray, a_r: torch.Tensor, a_h: torch.Tensor, pairing: str = "dtw"
+    robot: np.ndarray,
+    human: np.ndarray,
+    a_r: torch.Tensor,
+    a_h: torch.Tensor,
+    pairing: str = "dtw",
+    window: int | None = None,
 ) -> dict[str, float]:
-    """Share of robot samples whose nearest human latent is their DTW (or MSE) pseudo-pair, i.e.
-    the human chunk whose motion matches best; ``chance`` is what random latents would give."""
-    pairs = find_pseudo_pairs(a_h, a_r, pairing=pairing).numpy()
-    zr, zh = np.asarray(robot).reshape(len(robot), -1), np.asarray(human).reshape(len(human), -1)
+    """Share of robot samples whose nearest human latent (pooled-standardised, as the kNN figure)
+    is their DTW (or MSE) pseudo-pair, i.e. the human chunk whose motion matches best; ``chance``
+    is what random latents would give."""
+    pairs = find_pseudo_pairs(a_h, a_r, pairing=pairing, window=window).numpy()
+    zr, zh = standardize_pooled(robot, human)
     nearest = cdist(zr, zh, "sqeuclidean").argmin(axis=1)
     return {"agreement": float((nearest == pairs).mean()), "chance": 1.0 / len(zh)}

@@ -21,7 +21,9 @@ def latent_metrics(lat: Latents, k: int = 10) -> dict:
         "w2": exact_w2(lat.robot, lat.human),
         "w2_scale_free": scale_free_w2(lat.robot, lat.human),
         "knn_mixing": knn_mixing(lat.robot, lat.human, k=k),
-        "dtw_pair_agreement": pseudo_pair_agreement(lat.robot, lat.human, lat.robot_chunks, lat.human_chunks, "dtw"),
+        "dtw_pair_agreement": pseudo_pair_agreement(
+            lat.robot, lat.human, lat.robot_chunks, lat.human_chunks, lat.pairing, lat.dtw_window
+        ),
         "mean_norm": {"robot": float(np.linalg.norm(lat.robot, axis=1).mean()),
                       "human": float(np.linalg.norm(lat.human, axis=1).mean())},  # fmt: skip
     }

@@ -51,8 +51,9 @@ class _WarningLine(logging.Handler):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logger = logging.getLogger("lerobot_egobridge")
-    handler = _WarningLine(args.verb)
+    handler, propagate = _WarningLine(args.verb), logger.propagate
     logger.addHandler(handler)
+    logger.propagate = False  # LeRobot gives the root logger a handler at import: say it once
     try:
         return int(args.func(args) or 0)
     except EgoBridgeError as err:
@@ -60,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     finally:
         logger.removeHandler(handler)
+        logger.propagate = propagate
 
 
 if __name__ == "__main__":

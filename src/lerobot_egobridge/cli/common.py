@@ -40,7 +40,7 @@ def add_conversion_args(parser: argparse.ArgumentParser) -> None:
 
 def repo_id(args: argparse.Namespace) -> str:
     """--repo-id, or ``local/<name of --out>`` for a dataset that stays on this machine."""
-    return args.repo_id or f"local/{Path(args.out).name}"
+    return args.repo_id or f"local/{Path(args.out).resolve().name}"
 
 
 def report_conversion(args: argparse.Namespace, record: dict) -> None:

@@ -3,7 +3,9 @@
 On a CPU, decoding video costs about as much as a small network's training step, and a run of
 thousands of steps reads every frame many times. ``CachedItems`` keeps each item (images as
 uint8, exactly recoverable since they were decoded from uint8) in the process that read it. It
-is opt-in (``--policy.cache_frames=true``) because a large multi-camera dataset does not fit.
+is opt-in (``--policy.cache_frames=true``) because a large multi-camera dataset does not fit, and
+each DataLoader worker keeps its own cache (the CPU presets load in the main process,
+``num_workers=0``). It refuses random image transforms, which must differ on every read.
 """
 
 from __future__ import annotations
@@ -40,7 +42,8 @@ class CachedItems(torch.utils.data.Dataset):
 
     @staticmethod
     def _unpack(packed: dict[str, Any]) -> dict[str, Any]:
-        item = {k: v for k, v in packed.items() if k != "_float_images"}
+        # Copies, so that nothing downstream can change the cache in place.
+        item = {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in packed.items() if k != "_float_images"}
         for key in packed.get("_float_images", ()):
             item[key] = packed[key].to(torch.float32) / 255.0
         return item

@@ -68,6 +68,7 @@ def _datasets_hook(original):
                 return original(cfg)
             from lerobot_egobridge.cotrain.frame_cache import CachedItems
 
+            _check_cacheable(cfg)
             train, evaluation = original(cfg)  # target-only egobridge with its frames cached
             return CachedItems(train, list(train.meta.camera_keys)), evaluation
         if lerobot.__version__ != SUPPORTED_LEROBOT:
@@ -93,6 +94,7 @@ def _datasets_hook(original):
         if policy.cache_frames:
             from lerobot_egobridge.cotrain.frame_cache import CachedItems
 
+            _check_cacheable(cfg)
             robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys))
             human = CachedItems(human, list(human.meta.camera_keys))
         try:
@@ -120,6 +122,17 @@ def _datasets_hook(original):
         return dataset, robot_eval
 
     return make_train_eval_datasets
+
+
+def _check_cacheable(cfg) -> None:
+    transforms = getattr(cfg.dataset, "image_transforms", None)
+    if transforms is not None and getattr(transforms, "enable", False):
+        raise CoTrainingError(
+            "--policy.cache_frames=true would freeze the random image transforms; drop one of "
+            "--policy.cache_frames and --dataset.image_transforms.enable"
+        )
+    if getattr(cfg.dataset, "streaming", False):
+        raise CoTrainingError("--policy.cache_frames=true needs a map-style dataset; drop --dataset.streaming")
 
 
 def _check_action_mapping(policy: EgoBridgeConfig, robot_action_dim: int, human_name: str) -> None:

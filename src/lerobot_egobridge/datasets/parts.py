@@ -126,7 +126,7 @@ def _finish_record(result: Path, record: dict, summaries_key: str, summaries: li
 def _job_key(job: Any) -> str:
     """What names a recording in the resume plan: its path (viperx jobs are (path, extrinsics))."""
     job = job[0] if isinstance(job, tuple) else job
-    return str(getattr(job, "root", job))
+    return str(Path(getattr(job, "root", job)).resolve())
 
 
 def _write_json(path: Path, value: Any) -> None:
@@ -177,8 +177,12 @@ def _convert_resumably(
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
             futures = {pool.submit(_convert_part, convert_one, jobs[i], parts[i], spec): i for i in pending}
-            for future in tqdm(as_completed(futures), total=len(futures), desc="recordings", unit="rec"):
-                _write_json(done[futures[future]], future.result())
+            try:
+                for future in tqdm(as_completed(futures), total=len(futures), desc="recordings", unit="rec"):
+                    _write_json(done[futures[future]], future.result())
+            except BaseException:
+                pool.shutdown(cancel_futures=True)  # the finished parts are kept for the rerun
+                raise
     summaries = [json.loads(d.read_text()) for d in done]
 
     result = work / "result"
@@ -189,8 +193,10 @@ def _convert_resumably(
             _append_part(part, dataset, spec)
     finalize(dataset)
     record = _finish_record(result, record, summaries_key, summaries)
+    replaced = work / "replaced"
+    shutil.rmtree(replaced, ignore_errors=True)  # left by a kill between the two renames
     if out.exists():
-        out.rename(work / "replaced")
+        out.rename(replaced)
     result.rename(out)
     shutil.rmtree(work, ignore_errors=True)
     return record

@@ -191,6 +191,8 @@ class EgoBridgeConfig(PreTrainedConfig):
         self._check_choice("pairing", PAIRINGS)
         self._check_choice("backbone", BACKBONES)
         self._check_choice("image_encoder", IMAGE_ENCODERS)
+        if self.image_encoder != "resnet" and self.backbone != "diffusion":
+            raise ValueError(f"egobridge: image_encoder={self.image_encoder!r} is a diffusion-backbone option")
         if self.image_encoder == "small_conv" and self.pretrained_backbone_weights:
             raise ValueError("egobridge: pretrained_backbone_weights are ResNet-18 weights; image_encoder=small_conv has none")
         self._check_choice("action_layout", ACTION_LAYOUTS)

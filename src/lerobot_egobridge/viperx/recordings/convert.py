@@ -24,6 +24,8 @@ from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.recordings.episode import (
     JointStream,
     RobotEpisode,
+    JOINT_TOLERANCE_RAD,
+    LEADER_TOLERANCE_RAD,
     check_joint_limits,
     read_extrinsics,
 )
@@ -84,9 +86,10 @@ def plan_episode(episode: RobotEpisode, extrinsics: np.ndarray, opts: ViperxOpti
     end = min(ends)
     if end < start:
         raise EgoBridgeError(f"{path}: joint and camera streams do not overlap in time")
-    for role, streams in (("follower", episode.follower), ("leader", episode.leader)):
+    for role, streams, tolerance in (("follower", episode.follower, JOINT_TOLERANCE_RAD),
+                                     ("leader", episode.leader, LEADER_TOLERANCE_RAD)):  # fmt: skip
         for arm, stream in zip(ARMS, streams, strict=True):
-            check_joint_limits(path, f"{role} {arm} joints", stream)
+            check_joint_limits(path, f"{role} {arm} joints", stream, tolerance)
     period = 1e9 / FPS
     ticks = start + np.round(period * np.arange(int((end - start) // period) + 1)).astype(np.int64)
     gap = int(opts.max_joint_gap_ms * 1e6)
@@ -217,7 +220,7 @@ def convert_recordings(
     record = {
         "converter": "convert-viperx",
         "options": dict(vars(opts)),
-        "extrinsics": {"file": str(extrinsics_path), "T_base_camera": extrinsics.tolist()},
+        "extrinsics": {"file": str(extrinsics_path.resolve()), "T_base_camera": extrinsics.tolist()},
     }
     convert_one = functools.partial(convert_episode, opts=opts)
     return convert_to_dataset(

@@ -54,14 +54,18 @@ def check_times(path: Path, what: str, times_ns: np.ndarray, min_step_ns: float 
 
 
 JOINT_TOLERANCE_RAD = 0.1  # encoder noise and calibration offsets beyond the model's limits
+# The leader arms of ALOHA-style rigs are WidowX 250s, whose range reaches past the ViperX's (the
+# elbow to about -2.15 rad): their joints are checked for unit errors only, not the follower's range.
+LEADER_TOLERANCE_RAD = 0.6
 GRIPPER_RANGE = (-0.5, 1.5)  # normalised 0 = closed, 1 = open; a grasp may squeeze past "closed"
 
 
-def check_joint_limits(path: Path, what: str, stream: JointStream) -> None:
-    """Every sample within the ViperX 300's joint limits (the rig's model) and the gripper within
-    its normalised range: a value far outside means a unit or encoder error and a wrong action."""
-    lo = np.append(JOINT_LIMITS[:, 0] - JOINT_TOLERANCE_RAD, GRIPPER_RANGE[0])
-    hi = np.append(JOINT_LIMITS[:, 1] + JOINT_TOLERANCE_RAD, GRIPPER_RANGE[1])
+def check_joint_limits(path: Path, what: str, stream: JointStream, tolerance: float = JOINT_TOLERANCE_RAD) -> None:
+    """Every sample within the ViperX 300's joint limits (the rig's model) plus ``tolerance`` and
+    the gripper within its normalised range: a value far outside means a unit or encoder error
+    and a wrong action."""
+    lo = np.append(JOINT_LIMITS[:, 0] - tolerance, GRIPPER_RANGE[0])
+    hi = np.append(JOINT_LIMITS[:, 1] + tolerance, GRIPPER_RANGE[1])
     bad = (stream.values < lo) | (stream.values > hi)
     if not bad.any():
         return
@@ -74,7 +78,7 @@ def check_joint_limits(path: Path, what: str, stream: JointStream) -> None:
         )
     column = stream.values[:, dim]
     hint = ""
-    if np.all((np.radians(column) >= lo[dim]) & (np.radians(column) <= hi[dim])):
+    if np.abs(column).max() > 2 * np.pi and np.all((np.radians(column) >= lo[dim]) & (np.radians(column) <= hi[dim])):
         hint = " (the values look like degrees)"
     elif column.min() >= 0 and column.max() <= 4095:
         hint = " (the values look like raw encoder ticks, 0-4095)"

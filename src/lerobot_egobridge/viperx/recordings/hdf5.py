@@ -8,6 +8,8 @@ timestamps: samples are placed on the implicit 20 ms grid.
 
 from __future__ import annotations
 
+import re
+
 from pathlib import Path
 
 import cv2
@@ -60,6 +62,11 @@ def read_hdf5_episode(path: Path) -> RobotEpisode:
     try:
         f = h5py.File(path, "r")
     except OSError as err:
+        if m := re.search(r"truncated file: eof = (\d+).*stored_eof = (\d+)", str(err)):
+            raise EgoBridgeError(
+                f"{path}: HDF5 file cut short ({m[1]} of {m[2]} bytes); the HDF5 library refuses a truncated "
+                "file, so no part of it can be converted"
+            ) from None
         raise EgoBridgeError(f"{path}: not a readable HDF5 file ({str(err).splitlines()[0]})") from None
     try:
         qpos = _array(path, f, "observations/qpos")

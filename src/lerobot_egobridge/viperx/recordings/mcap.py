@@ -78,10 +78,32 @@ def _read_gripper_calibration(reader, gripper: dict[str, float]) -> None:
             gripper.update({k: float(v) for k, v in record.metadata.items() if k in DEFAULT_GRIPPER})
 
 
+def _ends_with_magic(path: Path) -> bool:
+    """A complete MCAP file ends with the same 8-byte magic it starts with, after its footer."""
+    with path.open("rb") as f:
+        head = f.read(8)
+        f.seek(max(0, path.stat().st_size - 8))
+        return len(head) == 8 and f.read(8) == head
+
+
+def _first_gripper_record(path: Path) -> dict[str, float] | None:
+    """The gripper calibration of a cut-off bag (written at its start), read up to the tear."""
+    from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
+    from mcap.reader import NonSeekingReader
+
+    found: dict[str, float] = {}
+    with contextlib.suppress(EndOfFile, RecordLengthLimitExceeded), path.open("rb") as stream:
+        for record in NonSeekingReader(stream).iter_metadata():
+            if record.name == "gripper":
+                found = {k: float(v) for k, v in record.metadata.items() if k in DEFAULT_GRIPPER}
+                break
+    return found or None
+
+
 def read_mcap_episode(path: Path) -> RobotEpisode:
     """Read an episode bag. A bag cut off mid-write (no footer: power loss, a full disk) is read as
     far as its records are intact; ``RobotEpisode.truncated`` says so, and the converter warns."""
-    from mcap.exceptions import McapError
+    from mcap.exceptions import EndOfFile, McapError, RecordLengthLimitExceeded
     from mcap.reader import NonSeekingReader, make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -103,33 +125,28 @@ def read_mcap_episode(path: Path) -> RobotEpisode:
                 return
 
     readable = (McapError, EOFError, ValueError, OSError, KeyError, IndexError, AssertionError)
-    truncated = False
+    truncated = not _ends_with_magic(path)
     try:
         with path.open("rb") as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            # A bag without its end (cut off mid-write) has no footer or summary: read its records
+            # in order, keeping every intact one; only the torn last record may fail.
+            reader = (NonSeekingReader if truncated else make_reader)(stream, decoder_factories=[DecoderFactory()])
             gripper = dict(DEFAULT_GRIPPER)
-            _read_gripper_calibration(reader, gripper)
+            if not truncated:
+                _read_gripper_calibration(reader, gripper)
+            elif (calibration := _first_gripper_record(path)) is not None:
+                gripper.update(calibration)
             for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
                 sink(channel.topic, message, decoded, gripper)
     except EgoBridgeError:
         raise
-    except readable as err:
-        # No usable summary (a bag cut off mid-write): stream the records from the start and keep
-        # every intact one. The gripper calibration is written first, so a cut-off bag keeps it.
-        joints.clear()
-        image_topics.clear()
-        for samples in images.values():
-            samples.clear()
-        truncated = True
-        gripper = dict(DEFAULT_GRIPPER)
-        with contextlib.suppress(*readable), path.open("rb") as stream:
-            _read_gripper_calibration(NonSeekingReader(stream), gripper)
-        with contextlib.suppress(*readable), path.open("rb") as stream:
-            reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
-            for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-                sink(channel.topic, message, decoded, gripper)
-        if not joints:
+    except (EndOfFile, RecordLengthLimitExceeded) as err:
+        if not truncated or not joints:
             raise EgoBridgeError(f"{path}: not a readable MCAP episode ({type(err).__name__}: {str(err)[:120]})") from None
+    except readable as err:
+        raise EgoBridgeError(f"{path}: not a readable MCAP episode ({type(err).__name__}: {str(err)[:120]})") from None
+    if truncated and not joints:
+        raise EgoBridgeError(f"{path}: cut off before any joint message; nothing to convert")
 
     streams: dict[str, tuple[JointStream, JointStream]] = {}
     for role in ("follower", "leader"):

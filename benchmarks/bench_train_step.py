@@ -1,9 +1,10 @@
 """Where a Push-T co-training step's time goes, at the cpu and paper presets side by side.
 
-Per part, median of ``--repeats`` steps after warm-up, B robot + B human samples: data (the
-co-training dataset's items, decoded from video, and again from the frame cache), encoder
-(f_phi forward + backward, both embodiments), head (the UNet's denoising losses, forward +
-backward), alignment (joint OT with DTW pairing, forward + backward), optimizer (AdamW step).
+Per part, each timed alone, median of ``--repeats`` after a warm-up, B robot + B human samples:
+data (the co-training dataset's items, decoded from video, and again from the frame cache),
+encoder (f_phi forward + backward, both embodiments), head (the UNet's denoising losses on fixed
+latents, forward + backward), alignment (joint OT with DTW pairing on fixed latents, forward +
+backward), optimizer (AdamW step), and the whole model step (forward + backward).
 Prints a Markdown table.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --data outputs/pusht_study/cpu/data --threads 1
@@ -72,18 +73,26 @@ def model_parts(preset: str, repeats: int) -> dict[str, float]:
         opt.zero_grad()
         (model.encode_robot(data).sum() + model.encode_human(data).sum()).backward()
 
-    def encoder_and_head():
-        opt.zero_grad()
+    with torch.no_grad():
         z_r, z_h = model.encode_robot(data), model.encode_human(data)
-        (model.robot_bc(z_r, data) + model.human_bc(z_h, data)).backward()
+
+    def head():
+        zr, zh = z_r.clone().requires_grad_(), z_h.clone().requires_grad_()
+        (model.robot_bc(zr, data) + model.human_bc(zh, data)).backward()
+
+    dims = policy.human_dims
+
+    def alignment():
+        zr, zh = z_r.clone().requires_grad_(), z_h.clone().requires_grad_()
+        policy.alignment(zh, zr, data[human_key("action")], data["action"][..., dims]).loss.backward()
 
     def full():
         opt.zero_grad()
         policy.forward(data)[0].backward()
 
-    t_enc, t_bc, t_full = timed(encoder, repeats), timed(encoder_and_head, repeats), timed(full, repeats)
-    return {"batch": b, "encoder": t_enc, "head": t_bc - t_enc, "alignment": t_full - t_bc,
-            "optimizer": timed(opt.step, repeats), "model_step": t_full}  # fmt: skip
+    return {"batch": b, "encoder": timed(encoder, repeats), "head": timed(head, repeats),
+            "alignment": timed(alignment, repeats), "optimizer": timed(opt.step, repeats),
+            "model_step": timed(full, repeats)}  # fmt: skip
 
 
 def data_parts(root: Path, chunk_size: int, b: int, repeats: int) -> dict[str, float]:
@@ -128,8 +137,8 @@ def main() -> None:
     print("|---|" + "---|" * len(parts))
     for preset, r in rows.items():
         print(f"| {preset} (B={r['batch']}) | " + " | ".join(f"{1000 * r[p]:.0f} ms" for p in parts) + " |")
-    print(f"\n{args.threads} thread(s), median of {args.repeats} steps; model_step = encoder + head + alignment "
-          "forward and backward (the optimizer step apart).")
+    print(f"\n{args.threads} thread(s), median of {args.repeats} steps, each part timed alone (forward + backward; "
+          "head and alignment on fixed latents); model_step = the whole forward + backward, the optimizer step apart.")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 Trains once with stock lerobot-train at a preset, saving a checkpoint every ``--every`` steps,
 then evaluates each checkpoint in-distribution (triangle / white / original) on the first
 ``--seeds`` protocol seeds with 95% bootstrap intervals, beside the hold-still reference.
-Writes ``curve.json``, ``curve.md`` and ``curve.png`` under ``--out``; reruns skip finished parts.
+Writes ``curve.json``, ``curve.md`` and ``curve.png`` under ``--out``; a rerun skips a finished
+training run and finished evaluations (an interrupted training run must be removed first).
 
     OMP_NUM_THREADS=1 python benchmarks/pusht_learning_curve.py --data outputs/curve/data --out outputs/curve \\
         --steps 6000 --every 1000 --seeds 20
@@ -49,7 +50,7 @@ def main() -> None:
             subprocess.run([str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}",
                             "--dataset.repo_id=local/pusht_robot", f"--dataset.root={args.data}",
                             "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
-                            f"--batch_size={args.batch_size}", f"--log_freq={args.every // 4}", f"--output_dir={run_dir}"],
+                            f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}", f"--output_dir={run_dir}"],
                            check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
         wall = time.time() - start
         timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps_per_s": round(args.steps / wall, 3)}))
@@ -73,7 +74,7 @@ def main() -> None:
               "curve": curve}  # fmt: skip
     (args.out / "curve.json").write_text(json.dumps(result, indent=1))
     lines = [f"Target Only, preset `{args.preset}`, batch {args.batch_size}, in-distribution, {args.seeds} protocol "
-             "seeds (95% bootstrap CI)", "", "| step | Mean Reward | SR |", "|---|---|---|"]  # fmt: skip
+             "seeds (Mean Reward: 95% bootstrap CI; SR: 95% Wilson)", "", "| step | Mean Reward | SR |", "|---|---|---|"]  # fmt: skip
     for row in [*curve, {"step": "hold still", **still}]:
         lo, hi = row["mean_reward_ci"]
         slo, shi = row["success_rate_ci"]

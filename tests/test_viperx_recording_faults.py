@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from conftest import BIN
 from lerobot_egobridge import cli
@@ -88,11 +89,19 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
     assert _convert(samples, samples / "mcap", plain) == 0
     files = sorted(p.relative_to(whole) for p in whole.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(killed) for p in killed.rglob("*") if p.is_file())
-    for rel in files:  # byte for byte (JSON: key order aside), the videos and the conversion record included
+    for rel in files:  # data and meta byte for byte (JSON: key order aside); videos by their decoded frames below
         if rel.suffix == ".json":
             assert json.loads((whole / rel).read_text()) == json.loads((killed / rel).read_text()), rel
-        else:
+        elif rel.suffix != ".mp4":  # the h264 encoder is not byte-deterministic from run to run
             assert (whole / rel).read_bytes() == (killed / rel).read_bytes(), rel
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    w, k = LeRobotDataset("local/whole", root=whole), LeRobotDataset("local/killed", root=killed)
+    assert len(w) == len(k)
+    for i in range(len(w)):
+        a, b = w[i], k[i]
+        for cam in w.meta.camera_keys:
+            assert torch.allclose(a[cam], b[cam], atol=2 / 255), (i, cam)
     a, b = _frames(plain), _frames(killed)
     assert a.keys() == b.keys()
     for key in a:

@@ -24,9 +24,12 @@ def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_p
     assert [p.name for p in (out / "train").iterdir()] == ["target_only"]
     assert len(list((out / "eval").glob("target_only__*.json"))) == 3
 
-    result = run_cli(study, timeout=1500)
+    # the rest by two one-thread workers sharing the cells
+    result = run_cli(study + ["--jobs", "2"], timeout=1500)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "train/target_only" not in result.stdout  # found done, not trained again
+    assert sorted(p.name for p in (out / "train").iterdir()) == ["cotrain", "egobridge", "mmd", "standard_ot",
+                                                                 "target_only"]  # fmt: skip
     summary = json.loads((out / "results.json").read_text())
     methods = ["EgoBridge", "Target Only", "Cotrain", "Standard OT", "MMD"]
     settings = ["In-distribution", "Purple Bg", "Purple Bg + Mirrored T"]

@@ -12,8 +12,14 @@
    scale and steps used) and ``results.png`` (bar plot).
 
 Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
-``cpu`` is the largest study that fits in about an hour on a 2-core CPU; ``paper`` is the paper's
-sizes (100 + 250 demos, 130k steps, 100 seeds) and needs a GPU.
+``cpu`` has the paper's demos (100 + 250) and 100 seeds with a network cheap enough to learn in
+4000 steps, about two hours on a 2-core CPU with ``--jobs 2``; ``paper`` is the paper's sizes
+(130k steps) and needs a GPU.
+
+``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
+two-thread process on small tensors); they take trainings first, then evaluations, from a shared
+list. Every training and every evaluation is a cell saved when it finishes, so a rerun of the
+same command continues from the finished cells (an interrupted training restarts from scratch).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -45,7 +52,8 @@ class Scale:
 SCALES = {
     "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
                    analyze_samples=48),
-    "cpu": Scale(0.2, "egobridge_pusht_cpu", steps=500, batch_size=16, n_seeds=20, episode_length=300),
+    # from the Target Only learning curves in docs/benchmarks.md: 50 demos learn nothing in 4000 steps, 100 do
+    "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=32, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }
 METHODS = {  # name -> (alignment, uses human data)
@@ -87,13 +95,20 @@ def collect(out: Path, scale: Scale, workers: int) -> Path:
     return data
 
 
+def checkpoint(out: Path, method: str) -> Path:
+    return out / "train" / method.lower().replace(" ", "_") / "checkpoints" / "last" / "pretrained_model"
+
+
 def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     alignment, with_human = METHODS[method]
-    run_dir = out / "train" / method.lower().replace(" ", "_")
-    ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
+    ckpt = checkpoint(out, method)
+    run_dir = ckpt.parents[2]
     timing = out / f"train_{run_dir.name}.time.json"
     if ckpt.is_dir():
         return ckpt
+    if run_dir.exists():
+        print(f"restarting the interrupted training of {method}", flush=True)
+        shutil.rmtree(run_dir)
     cmd = [
         str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs/policy' / (scale.preset + '.json')}",
         "--dataset.repo_id=local/pusht_robot", f"--dataset.root={data / 'robot'}",
@@ -143,10 +158,51 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         print(f"evaluating {method} on triangle/{background}/{t_shape} ({scale.n_seeds} seeds)", flush=True)
         env = EgoBridgePushtEnvConfig(pusher="triangle", background=background, t_shape=t_shape,
                                 episode_length=scale.episode_length)
-        result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(10, scale.n_seeds))
+        result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(50, scale.n_seeds))
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(json.dumps({"policy_path": str(ckpt), "env": [background, t_shape], **result.to_dict()}))
     return _summary(json.loads(report.read_text()))
+
+
+def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> None:
+    """One of ``--jobs`` workers: claims the next free cell (trainings first, the human-data ones before Target Only
+    as they cost twice as much, then the evaluations whose checkpoint exists) until none is left."""
+    claims = out / "claims"
+    pending = [("train", m, "") for m in sorted(methods, key=lambda m: not METHODS[m][1])]
+    pending += [("eval", m, s) for m in methods for s in SETTINGS]
+    while pending:
+        ready = [cell for cell in pending if cell[0] == "train" or checkpoint(out, cell[1]).is_dir()]
+        if not ready:
+            time.sleep(5)  # another worker is training the checkpoint these evaluations need
+            continue
+        kind, method, setting = cell = ready[0]
+        pending.remove(cell)
+        try:
+            (claims / f"{kind}__{method}__{setting}").open("x").close()
+        except FileExistsError:
+            continue  # another worker has it
+        if kind == "train":
+            train(out, data, scale, method, seed)
+        else:
+            evaluate(out, checkpoint(out, method), scale, method, setting)
+
+
+def run_workers(args: argparse.Namespace, out: Path) -> None:
+    """Start ``--jobs`` one-thread workers on the same study folder; the first failure stops them all."""
+    shutil.rmtree(out / "claims", ignore_errors=True)
+    (out / "claims").mkdir()
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    cmd = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
+           "--methods", ",".join(args.methods), "--worker"]  # fmt: skip
+    workers = [subprocess.Popen(cmd, env=env) for _ in range(args.jobs)]
+    while any(w.poll() is None for w in workers):
+        if any(w.returncode for w in workers):
+            for w in workers:
+                w.terminate()
+            sys.exit(f"a study worker failed (exit {next(w.returncode for w in workers if w.returncode)})")
+        time.sleep(2)
+    if any(w.returncode for w in workers):
+        sys.exit("a study worker failed")
 
 
 def _summary(report: dict) -> dict:
@@ -230,6 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--methods", type=lambda s: s.split(","), default=list(METHODS),
                         help="comma-separated subset to train and evaluate (e.g. to run two study processes side by "
                              "side on two cores); the table is written once every method has its results")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="worker processes of one thread each that share the cells (2 on a 2-core machine)")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one of --jobs' processes
     args = parser.parse_args(argv)
     unknown = sorted(set(args.methods) - set(METHODS))
     if unknown:
@@ -239,6 +298,11 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     start = time.time()
     data = collect(out, scale, args.workers)
+    if args.worker:
+        work(out, data, scale, args.methods, args.seed)
+        return 0
+    if args.jobs > 1:
+        run_workers(args, out)
     results: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}
     for method in args.methods:

@@ -244,3 +244,53 @@ def test_env_presets_load(name: str) -> None:
     kwargs = cfg.gym_kwargs
     assert kwargs["embodiment"] == "robot" and kwargs["action_mode"] == "cartesian"
     assert kwargs["max_episode_steps"] == (300 if "Quadrants" in cfg.task else 600)
+
+
+def _dtw_path(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Textbook DTW on frame distances, with backtracking: the (i, j) index pairs it aligns."""
+    cost = np.linalg.norm(a[:, None] - b[None], axis=-1)
+    acc = np.full((len(a) + 1, len(b) + 1), np.inf)
+    acc[0, 0] = 0.0
+    for i in range(1, len(a) + 1):
+        for j in range(1, len(b) + 1):
+            acc[i, j] = cost[i - 1, j - 1] + min(acc[i - 1, j], acc[i, j - 1], acc[i - 1, j - 1])
+    i, j, path = len(a), len(b), []
+    while i > 0 and j > 0:
+        path.append((i - 1, j - 1))
+        step = int(np.argmin([acc[i - 1, j - 1], acc[i - 1, j], acc[i, j - 1]]))
+        i, j = (i - 1, j - 1) if step == 0 else (i - 1, j) if step == 1 else (i, j - 1)
+    return np.array(path[::-1])
+
+
+def _acting_hand_xyz(embodiment: str, seed: int, quadrant: int, **style) -> np.ndarray:
+    """The xyz actions (ego frame) of the arm or hand that carries the cube, one row per step."""
+    env = ViperXEnv(embodiment=embodiment, obs_type="state")
+    actions = []
+    assert run_expert_episode(env, seed, {"quadrant": quadrant}, on_step=lambda o, a, i: actions.append(a), **style)
+    left = env.episode.goal_xy[1] > 0
+    width = 7 if embodiment == "robot" else 3  # per arm: robot [xyz, rpy, gripper], human [xyz]
+    return np.array(actions)[:, 0:3] if left else np.array(actions)[:, width : width + 3]
+
+
+def test_human_demos_keep_their_own_time_and_robot_lockstep_would_not() -> None:
+    """DTW pairing is there for a timing gap: human demos (their own seeds) must not line up step for step with
+    the robot's. Control: the human expert in the robot's lockstep (style=None, same seed) stays on i == j."""
+    lockstep, own = [], []
+    for k in range(8):
+        quadrant, seed = k % 4, DEFAULT_SEED + k
+        robot = _acting_hand_xyz("robot", seed, quadrant)
+        same_time = _dtw_path(robot, _acting_hand_xyz("human", seed, quadrant, style=None))
+        own_time = _dtw_path(robot, _acting_hand_xyz("human", seed + 20_000, quadrant))
+        lockstep.append(np.mean(np.abs(same_time[:, 0] - same_time[:, 1])))
+        own.append(np.mean(np.abs(own_time[:, 0] - own_time[:, 1])))
+    assert max(lockstep) < 6.0, lockstep  # steps off the diagonal, on average along the path
+    assert np.median(own) > 3 * np.median(lockstep) and min(own) > np.median(lockstep), (own, lockstep)
+
+
+def test_human_pace_is_faster_and_reproducible_per_seed() -> None:
+    lengths = {}
+    for embodiment in ("robot", "human"):
+        lengths[embodiment] = [len(_acting_hand_xyz(embodiment, DEFAULT_SEED + k, k % 4)) for k in range(8)]
+    ratio = np.array(lengths["robot"]) / np.array(lengths["human"])
+    assert 1.1 < np.median(ratio) < 2.1, ratio  # HumanStyle.speed 1.3-2x, minus pauses and the early finish
+    np.testing.assert_array_equal(_acting_hand_xyz("human", DEFAULT_SEED, 0), _acting_hand_xyz("human", DEFAULT_SEED, 0))

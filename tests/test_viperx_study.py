@@ -9,9 +9,11 @@ from pathlib import Path
 import pytest
 from conftest import REPO, run_cli
 
+from lerobot_egobridge.evaluation import DEMO_SEED
+
 pytestmark = pytest.mark.slow
 
-METHODS = ["EgoBridge", "Co-train", "Target Only"]
+METHODS = ["EgoBridge", "Co-train", "Target Only", "MSE pairing"]
 SETTINGS = ["Held-out quadrant 3", "Seen quadrants 0-2"]
 
 
@@ -26,6 +28,8 @@ def check_smoke_outputs(out: Path) -> None:
         for setting, quadrants in zip(SETTINGS, ([3], [0, 1, 2])):
             cell = summary["ours"][method][setting]
             assert cell["n_episodes"] == 1 and 0.0 <= cell["success_rate"] <= 1.0 and cell["quadrants"] == quadrants
+            lo, hi = cell["success_rate_ci"]
+            assert lo <= cell["success_rate"] <= hi and hi - lo > 0.5  # Wilson, n = 1: wide, never [p, p]
             assert 1 <= cell["mean_steps"] <= summary["settings"]["episode_length"]
             error = summary["action_error"][method][setting]
             assert error["n_episodes"] == 1 and error["n_frames"] > 0 and error["xyz_error_cm"] >= 0.0
@@ -40,8 +44,11 @@ def check_smoke_outputs(out: Path) -> None:
     assert "egobridge co-training" in (out / "train_egobridge.log").read_text()
     assert "egobridge co-training" in (out / "train_cotrain.log").read_text()
     assert "egobridge co-training" not in (out / "train_target_only.log").read_text()
-    assert "align_loss" in summary["training"]["EgoBridge"]["final_log"]
+    for aligned in ("EgoBridge", "MSE pairing"):
+        assert {"align_loss", "latent_w2", "latent_w2_scale_free"} <= set(summary["training"][aligned]["final_log"])
     assert "align_loss" not in summary["training"]["Co-train"]["final_log"]
+    assert "--policy.pairing=mse" in json.loads((out / "train" / "mse_pairing.time.json").read_text())["command"]
+    assert summary["paper"]["MSE pairing"] == {"drawer_sr": 0.14, "behaviour_generalisation_sr": 0.17}
     # no robot training demo is in the held-out quadrant; the probe demos are in theirs
     import pandas as pd
 
@@ -62,7 +69,10 @@ def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     out = tmp_path / "smoke"
     check_smoke_outputs(out)
-    assert len(list((out / "train").glob("*/checkpoints/last/pretrained_model"))) == 3
+    # the human demos come from seeds of their own, not the robot's scenes replayed
+    human = next(line for line in result.stdout.splitlines() if "--embodiment human" in line)
+    assert f"--seed {DEMO_SEED + 20_000}" in human and f"--seed {DEMO_SEED} " not in human + " "
+    assert len(list((out / "train").glob("*/checkpoints/last/pretrained_model"))) == len(METHODS)
 
     # a second run finds every step done: nothing is collected, trained or evaluated again
     stamps = {p: p.stat().st_mtime for p in (out / "eval").glob("*.json")}

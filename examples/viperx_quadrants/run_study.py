@@ -4,21 +4,26 @@
 
 1. ``lerobot-egobridge collect-viperx --task quadrants``: robot demos of quadrants 0, 1, 2 only;
    human demos (floating hands, ego camera only) of all four quadrants, from the scripted experts.
-2. ``lerobot-train`` three times with one config (``configs/policy/egobridge_tiny.json``):
-   EgoBridge (``--policy.alignment=joint_ot`` + human data), Co-train (``none`` + human data) and
-   Target-only (``none``, no ``--policy.human_repo_id``).
+   The human demos move at their own pace (1.3-2x faster, with pauses and wandering hover points,
+   ``viperx.experts.HumanStyle``) from seeds disjoint from the robot's, so DTW has a timing gap to bridge.
+2. ``lerobot-train`` four times with one config (``configs/policy/egobridge_tiny.json``):
+   EgoBridge (``--policy.alignment=joint_ot`` + human data), Co-train (``none`` + human data),
+   Target-only (``none``, no ``--policy.human_repo_id``) and the paper's MSE-pairing ablation
+   (EgoBridge with ``--policy.pairing=mse``).
 3. In-process evaluation of each checkpoint on ``--env.type=egobridge_viperx`` (robot embodiment)
    with lerobot-eval's own ``rollout``: success rate (``info["is_success"]`` at any step) over
-   protocol seeds in the held-out quadrant 3, and in the seen quadrants 0-2 for contrast.
+   protocol seeds in the held-out quadrant 3, and in the seen quadrants 0-2 for contrast, with 95%
+   Wilson intervals.
 4. ``results.json``, ``results.md`` (table, the paper's real-robot drawer numbers beside ours,
    the scale used) and ``results.png`` (bar plot).
 
 Every step is skipped when its output already exists, so an interrupted study resumes.
 
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset,
-2 training steps, 1 short evaluation episode), not a result; ``cpu`` took 25 minutes on a shared
-2-core CPU (docs/benchmarks.md), far below the paper's sizes (144 robot demos, 1 h of human data,
-100k steps), so expect success rates near zero.
+2 training steps, 1 short evaluation episode), not a result; ``cpu`` evaluates 50 episodes per
+cell (enough to tell 33% from 0%), but its demos and steps (18 robot demos, 300 steps) are those
+of the earlier 25-minute run that learnt nothing (docs/benchmarks.md) and have not yet been sized
+by a learning curve, so expect success rates near zero from it.
 """
 
 from __future__ import annotations
@@ -60,24 +65,27 @@ class Scale:
 SCALES = {
     "smoke": Scale(1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1, episode_length=8,
                    probe_episodes=1),
-    "cpu": Scale(18, 24, 48, 64, steps=300, batch_size=8, n_seeds_heldout=8, n_seeds_seen=6, episode_length=250,
+    "cpu": Scale(18, 24, 48, 64, steps=300, batch_size=8, n_seeds_heldout=50, n_seeds_seen=50, episode_length=250,
                  probe_episodes=3),
 }
-METHODS = {  # name -> (alignment, uses human data)
-    "EgoBridge": ("joint_ot", True),
-    "Co-train": ("none", True),
-    "Target Only": ("none", False),
+METHODS = {  # name -> (alignment, pairing, uses human data)
+    "EgoBridge": ("joint_ot", "dtw", True),
+    "Co-train": ("none", "dtw", True),
+    "Target Only": ("none", "dtw", False),
+    "MSE pairing": ("joint_ot", "mse", True),
 }
 SETTINGS = {  # column -> eval quadrants
     "Held-out quadrant 3": (HELD_OUT,),
     "Seen quadrants 0-2": ROBOT_QUADRANTS,
 }
 PROBE_SEED_OFFSET = 50_000  # probe demos use seeds disjoint from the training demos
-LOGGED = ("loss", "robot_bc", "human_bc", "align_loss", "latent_w2")  # lerobot-train log keys kept per method
-PAPER = {  # real-robot drawer task, table "overall-performance": Beh. Gen. SR (%)
-    "EgoBridge": 33.0,
-    "Co-train": 0.0,
-    "Target Only": 0.0,  # "Robot-only BC"
+HUMAN_SEED_OFFSET = 20_000  # human demos too: no human scene is a robot scene replayed
+LOGGED = ("loss", "robot_bc", "human_bc", "align_loss", "latent_w2", "latent_w2_scale_free")  # lerobot-train log keys
+PAPER = {  # real-robot drawer task: (all drawers SR, Beh. Gen. SR) in %, tables "overall-performance" and ablations
+    "EgoBridge": (47.0, 33.0),
+    "Co-train": (22.0, 0.0),
+    "Target Only": (9.0, 0.0),  # "Robot-only BC"
+    "MSE pairing": (14.0, 17.0),
 }
 
 
@@ -106,7 +114,7 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
     data.mkdir(parents=True, exist_ok=True)
     jobs = {  # dataset -> (embodiment, episodes, quadrants, first seed)
         "robot": ("robot", scale.robot_episodes, ROBOT_QUADRANTS, seed),
-        "human": ("human", scale.human_episodes, HUMAN_QUADRANTS, seed),
+        "human": ("human", scale.human_episodes, HUMAN_QUADRANTS, seed + HUMAN_SEED_OFFSET),
     }
     for setting, quadrants in SETTINGS.items():  # robot demos never trained on, for the offline action error
         jobs[probe_name(setting)] = ("robot", scale.probe_episodes, quadrants, seed + PROBE_SEED_OFFSET)
@@ -134,7 +142,7 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
 
 
 def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int) -> tuple[Path, dict]:
-    alignment, with_human = METHODS[method]
+    alignment, pairing, with_human = METHODS[method]
     run_dir = out / "train" / slug(method)
     ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
     log = out / f"train_{slug(method)}.log"
@@ -143,7 +151,8 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
         cmd = [
             str(BIN / "lerobot-train"), f"--config_path={PRESET}",
             "--dataset.repo_id=local/viperx_robot", f"--dataset.root={data['robot']}",
-            f"--policy.alignment={alignment}", f"--steps={scale.steps}", f"--save_freq={scale.steps}",
+            f"--policy.alignment={alignment}", f"--policy.pairing={pairing}", f"--steps={scale.steps}",
+            f"--save_freq={scale.steps}",
             f"--log_freq={max(1, scale.steps // 30)}", f"--batch_size={scale.batch_size}", f"--seed={seed}",
             f"--output_dir={run_dir}",
         ]
@@ -159,7 +168,7 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
     """Success rate of one checkpoint in one quadrant set, in this process (lerobot-eval's rollout)."""
-    from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds
+    from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds, wilson_interval
     from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
 
     n = scale.n_seeds_heldout if setting.startswith("Held-out") else scale.n_seeds_seen
@@ -174,6 +183,7 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         cell = {
             "n_episodes": len(result.seeds),
             "success_rate": result.success_95,  # share of episodes with info["is_success"] at some step
+            "success_rate_ci": wilson_interval(round(result.success_95 * len(result.seeds)), len(result.seeds)),
             "mean_steps": float(sum(result.steps) / len(result.steps)),
             "quadrants": list(quadrants),
             "eval_wall_s": round(time.time() - start, 1),
@@ -181,7 +191,8 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(json.dumps({"policy_path": str(ckpt), **cell, "episodes": asdict(result)}))
     full = json.loads(report.read_text())
-    return {k: full[k] for k in ("n_episodes", "success_rate", "mean_steps", "quadrants", "eval_wall_s")}
+    return {k: full[k] for k in ("n_episodes", "success_rate", "success_rate_ci", "mean_steps", "quadrants",
+                                 "eval_wall_s")}  # fmt: skip
 
 
 def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, setting: str) -> dict:
@@ -228,22 +239,30 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         f"at batch {scale.batch_size}, episodes of {scale.episode_length} steps, success = `info[\"is_success\"]` "
         f"at any step; xyz err = offline mean per-arm end-effector distance (cm) between the first predicted "
         f"action and the expert's on {scale.probe_episodes} unseen robot demos per setting, every 2nd frame. "
-        f"Wall time of this invocation {summary['wall_s']} s (steps found done are skipped). Paper: real-robot drawer task, 'Beh. Gen.' SR "
-        "(144 robot demos, 1 h human data, 100k steps) - a reference, not a like-for-like number.",
+        f"SR [lo, hi] = 95% Wilson interval, n = episodes. Wall time of this invocation {summary['wall_s']} s "
+        "(steps found done are skipped). Paper: real-robot drawer task, SR over all drawers and 'Beh. Gen.' SR "
+        "(robot-unseen quadrant; 144 robot demos, 1 h human data, 100k steps) - a reference, not a like-for-like "
+        "number.",
         "",
-        "| Method | " + " | ".join(f"{s} SR (n)" for s in SETTINGS) + " | "
-        + " | ".join(f"{s} xyz err (cm)" for s in SETTINGS) + " | Paper Beh. Gen. SR | Train wall (s) |",
-        "|---|" + "---|" * (2 * len(SETTINGS) + 2),
+        "| Method | " + " | ".join(f"{s} SR [95% CI] (n)" for s in SETTINGS) + " | "
+        + " | ".join(f"{s} xyz err (cm)" for s in SETTINGS)
+        + " | Paper Drawer SR | Paper Beh. Gen. SR | latent W2 (scale-free) | Train wall (s) |",
+        "|---|" + "---|" * (2 * len(SETTINGS) + 4),
     ]
     for method in METHODS:
         row = summary["ours"][method]
         cells = []
         for setting in SETTINGS:
             cell = row[setting]
-            cells.append(f"{100 * cell['success_rate']:.1f}% ({cell['n_episodes']})")
+            lo, hi = cell["success_rate_ci"]
+            cells.append(f"{100 * cell['success_rate']:.1f}% [{100 * lo:.0f}, {100 * hi:.0f}] ({cell['n_episodes']})")
         for setting in SETTINGS:
             cells.append(f"{summary['action_error'][method][setting]['xyz_error_cm']:.2f}")
-        lines.append(f"| {method} | " + " | ".join(cells) + f" | {PAPER[method]:.0f}% | "
+        log = summary["training"][method]["final_log"]
+        w2 = (f"{log['latent_w2']:.3g} ({log['latent_w2_scale_free']:.3g})" if "latent_w2_scale_free" in log
+              else "-")  # fmt: skip
+        drawer, generalisation = PAPER[method]
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {drawer:.0f}% | {generalisation:.0f}% | {w2} | "
                      f"{summary['training'][method]['train_wall_s']} |")
     return "\n".join(lines) + "\n"
 
@@ -260,14 +279,20 @@ def plot(summary: dict, path: Path, scale_name: str) -> None:
     x = np.arange(len(SETTINGS))
     width = 0.8 / len(METHODS)
     panels = (
-        (axes[0], "success rate", lambda m, s: summary["ours"][m][s]["success_rate"], "{:.0%}"),
-        (axes[1], "first-action xyz error (cm)", lambda m, s: summary["action_error"][m][s]["xyz_error_cm"], "{:.1f}"),
-    )
-    for ax, label, value, fmt in panels:
+        (axes[0], "success rate (95% Wilson)", lambda m, s: summary["ours"][m][s]["success_rate"], "{:.0%}",
+         lambda m, s: summary["ours"][m][s]["success_rate_ci"]),
+        (axes[1], "first-action xyz error (cm)", lambda m, s: summary["action_error"][m][s]["xyz_error_cm"], "{:.1f}",
+         None),
+    )  # fmt: skip
+    for ax, label, value, fmt, interval in panels:
         for i, method in enumerate(METHODS):
-            values = [value(method, s) for s in SETTINGS]
-            bars = ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method)
+            values = np.array([value(method, s) for s in SETTINGS])
+            err = None if interval is None else np.abs(np.array([interval(method, s) for s in SETTINGS]).T - values)
+            bars = ax.bar(x + (i - len(METHODS) / 2 + 0.5) * width, values, width, label=method, yerr=err, capsize=2)
             ax.bar_label(bars, labels=[fmt.format(v) for v in values], fontsize=7)
+            if interval is not None:  # the paper's behaviour-generalisation SR, over the held-out column
+                ax.scatter([x[0] + (i - len(METHODS) / 2 + 0.5) * width], [PAPER[method][1] / 100], marker="_",
+                           s=120, color="black", zorder=3, label="paper (Beh. Gen.)" if i == 0 else None)
         ax.set_xticks(x, list(SETTINGS), fontsize=9)
         ax.set_ylabel(label)
     axes[0].set_ylim(0, 1)
@@ -320,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         "ours": results,
         "action_error": errors,
         "training": training,
-        "paper": {m: {"behaviour_generalisation_sr": v / 100} for m, v in PAPER.items()},
+        "paper": {m: {"drawer_sr": d / 100, "behaviour_generalisation_sr": g / 100} for m, (d, g) in PAPER.items()},
     }
     from lerobot_egobridge.analysis import report
 

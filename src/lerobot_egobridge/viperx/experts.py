@@ -8,6 +8,11 @@ ego-frame action space. The robot grasps with the tool tilted ``GRASP_TILT`` fro
 vertical toward the direction away from its base (a vertical tool cannot reach the near
 table within the ViperX wrist limits), blending in from and back to the START_ARM_POSE
 tilt; the human hand simply brings its pinch point to the cube (grasp is implicit).
+
+People do not move like the robot expert, and DTW pairing exists for that gap, so the human
+expert moves at its own pace (``HumanStyle``): each demo 1.3-2x faster than the robot's
+timings, with pauses of its own and hover points that wander by a few centimetres, all drawn
+from the env's episode seed (reproducible per seed).
 """
 
 from __future__ import annotations
@@ -26,6 +31,16 @@ GRASP_DEPTH = 0.045  # from ee_gripper_link to the point between the finger pads
 HOVER = 0.10  # approach / retreat height above the grasp point (m)
 REST_Z = TABLE_Z + CUBE_HALF
 _UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class HumanStyle:
+    """How a human demo departs from the robot's timing and path (drawn once per episode)."""
+
+    speed: tuple[float, float] = (1.3, 2.0)  # x the robot expert's speed, uniform per demo
+    pause_probability: float = 0.3  # per keyframe, a hold in place after reaching it
+    pause_steps: tuple[int, int] = (5, 25)
+    hover_jitter: float = 0.02  # std (m) of the hover points' offset, per axis
 
 
 @dataclass
@@ -56,6 +71,20 @@ def _pick_place(rest: np.ndarray, rest_tilt: float, cube: np.ndarray, goal: np.n
     ]
 
 
+def _humanise(frames: list[Keyframe], style: HumanStyle, rng: np.random.Generator) -> list[Keyframe]:
+    """The same keyframes at a person's pace: faster overall, some held, hover points moved.
+    Grasp and release points stay put (the hand must still reach the cube and the goal)."""
+    speed = rng.uniform(*style.speed)
+    hover = {0, 3, 4, 7}  # above the cube, lifted, above the goal, retreated (see _pick_place)
+    out = []
+    for i, kf in enumerate(frames):
+        point = kf.point + (rng.normal(0.0, style.hover_jitter, 3) * [1, 1, 0.5] if i in hover else 0.0)
+        out.append(Keyframe(max(3, round(kf.steps / speed)), point, kf.gripper, kf.tilt))
+        if rng.random() < style.pause_probability:
+            out.append(Keyframe(int(rng.integers(*style.pause_steps, endpoint=True)), point, kf.gripper, kf.tilt))
+    return out
+
+
 def _interpolate(rest: np.ndarray, rest_tilt: float, frames: list[Keyframe]) -> np.ndarray:
     """Per-step [x, y, z, gripper, tilt] (T, 5) along the keyframes, cosine-eased, starting open at rest."""
     steps = []
@@ -73,11 +102,12 @@ class ViperXExpert:
     cube's position when the stage starts. Call :meth:`reset` after ``env.reset``, then
     :meth:`act` every step."""
 
-    def __init__(self, env: ViperXEnv) -> None:
+    def __init__(self, env: ViperXEnv, style: HumanStyle | None = HumanStyle()) -> None:
         if env.action_mode != "cartesian":
             raise ValueError("the scripted expert drives the cartesian action space")
         self.env = env
         self.human = env.embodiment == "human"
+        self.style = style if self.human else None  # None: the human moves in the robot's lockstep
 
     def _rest_pose(self, side: str) -> tuple[np.ndarray, float]:
         """Grasp point and tool tilt each arm starts from (and returns to): those of
@@ -121,7 +151,10 @@ class ViperXExpert:
         cube[2] = REST_Z
         rest, rest_tilt = self._rest[side]
         self._side = side
-        self._plan = _interpolate(rest, rest_tilt, _pick_place(rest, rest_tilt, cube, goal, self.human))
+        frames = _pick_place(rest, rest_tilt, cube, goal, self.human)
+        if self.style is not None:
+            frames = _humanise(frames, self.style, self.env.np_random)  # drawn after the episode: same scene
+        self._plan = _interpolate(rest, rest_tilt, frames)
 
     def act(self) -> np.ndarray:
         """Next action in the env's action space (ego frame)."""
@@ -144,10 +177,12 @@ class ViperXExpert:
         return np.concatenate(parts).astype(np.float32)
 
 
-def run_expert_episode(env: ViperXEnv, seed: int, options: dict | None = None, on_step=None) -> bool:
+def run_expert_episode(
+    env: ViperXEnv, seed: int, options: dict | None = None, on_step=None, style: HumanStyle | None = HumanStyle()
+) -> bool:
     """Roll the expert out once; ``on_step(obs, action, info)`` sees each (obs_t, action_t). Returns success."""
     obs, info = env.reset(seed=seed, options=options)
-    expert = ViperXExpert(env)
+    expert = ViperXExpert(env, style)
     expert.reset()
     while True:
         action = expert.act()

@@ -78,6 +78,15 @@ def test_collect_human_dataset(tmp_path: Path) -> None:
     # A floating hand reaches its commanded position within one step.
     np.testing.assert_allclose(state[first][1:], action[first][:-1], atol=1e-5)
     assert not list(tmp_path.glob(".human.partial-*"))  # temp folder cleaned up
+    # by default human demos start from seeds of their own (DEMO_SEED + 20000), not the robot's scenes
+    from lerobot_egobridge.evaluation import DEMO_SEED
+    from lerobot_egobridge.viperx.env import ViperXEnv
+    from lerobot_egobridge.viperx.experts import run_expert_episode
+
+    replay = []
+    env = ViperXEnv(embodiment="human", obs_type="state")
+    assert run_expert_episode(env, DEMO_SEED + 20_000, {"quadrant": 0}, on_step=lambda o, a, i: replay.append(a))
+    np.testing.assert_array_equal(np.array(replay), action[first])
 
 
 def test_collect_rejects_bad_input(tmp_path: Path) -> None:

@@ -39,6 +39,7 @@ from pathlib import Path
 
 from lerobot_egobridge.cotrain.runs import parse_step_logs
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
+from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET  # human demos: scenes of their own
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -79,7 +80,6 @@ SETTINGS = {  # column -> eval quadrants
     "Seen quadrants 0-2": ROBOT_QUADRANTS,
 }
 PROBE_SEED_OFFSET = 50_000  # probe demos use seeds disjoint from the training demos
-HUMAN_SEED_OFFSET = 20_000  # human demos too: no human scene is a robot scene replayed
 LOGGED = ("loss", "robot_bc", "human_bc", "align_loss", "latent_w2", "latent_w2_scale_free")  # lerobot-train log keys
 PAPER = {  # real-robot drawer task: (all drawers SR, Beh. Gen. SR) in %, tables "overall-performance" and ablations
     "EgoBridge": (47.0, 33.0),

@@ -20,8 +20,9 @@ def _quadrant_list(text: str) -> tuple[int, ...]:
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from lerobot_egobridge.viperx.collect import collect
+    from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET, collect
 
+    seed = args.seed if args.seed is not None else DEMO_SEED + (HUMAN_SEED_OFFSET if args.embodiment == "human" else 0)
     tried = collect(
         Path(args.out),
         repo_id(args),
@@ -29,7 +30,7 @@ def _collect(args: argparse.Namespace) -> int:
         args.embodiment,
         args.episodes,
         args.quadrants,
-        args.seed,
+        seed,
         args.height,
         args.width,
         args.overwrite,
@@ -75,7 +76,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--episodes", type=positive_int, required=True)
     c.add_argument("--out", required=True, help="dataset folder to create")
     c.add_argument("--repo-id", default=None, help="dataset repo id, e.g. me/viperx_robot (default: local/<out name>)")
-    c.add_argument("--seed", type=int, default=DEMO_SEED, help="first episode seed")
+    c.add_argument("--seed", type=int, default=None,
+                   help=f"first episode seed (default {DEMO_SEED}; human demos 20000 above it, scenes of their own)")
     c.add_argument("--height", type=positive_int, default=240, help="image height (native 480)")
     c.add_argument("--width", type=positive_int, default=320, help="image width (native 640)")
     c.add_argument("--overwrite", action="store_true", help="replace --out if it exists")

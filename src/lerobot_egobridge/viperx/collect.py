@@ -10,7 +10,8 @@ episodes train the same way:
 - human: ``observation.images.ego``, ``observation.state`` (6: hand xyz, left then right,
   ego frame), ``action`` (6: commanded hand xyz, ego frame); 50 fps.
 
-Episode ``i`` uses seed ``--seed + i`` and, for the quadrant task, target quadrant
+Episode ``i`` uses seed ``--seed + i`` (human demos default to seeds of their own, ``HUMAN_SEED_OFFSET``
+above the robot's) and, for the quadrant task, target quadrant
 ``quadrants[i % len(quadrants)]`` (balanced); failed expert episodes are skipped and
 retried with the next seed. Only successful episodes are written, into a temp folder
 beside ``--out`` that is renamed into place when complete.
@@ -28,6 +29,7 @@ from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.rig import FPS, human_features, robot_features
 
 ATTEMPTS_PER_EPISODE = 3
+HUMAN_SEED_OFFSET = 20_000  # default human seeds sit this far above the robot's: no robot scene replayed
 
 
 def _frame(obs: dict, action: np.ndarray, info: dict, embodiment: str, task: str) -> dict:

@@ -200,3 +200,25 @@ def test_padded_human_samples_are_held_not_left_as_nan():
     pad = torch.tensor([True, False, True, False, True])
     torch.testing.assert_close(hold_padded_steps(chunk, pad)[:, 0], torch.tensor([1.0, 1.0, 1.0, 3.0, 3.0]))
     assert torch.equal(hold_padded_steps(chunk, torch.ones(5, dtype=torch.bool)), torch.zeros(5, 1))
+
+
+def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, monkeypatch):
+    import json
+    from pathlib import Path
+
+    from lerobot_egobridge.cotrain.runs import pin_settings
+    from lerobot_egobridge.datasets.atomic import write_json
+    from lerobot_egobridge.errors import EgoBridgeError
+
+    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100})
+    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100})  # a resume with the same settings
+    with pytest.raises(EgoBridgeError, match=rf"{tmp_path}: made with other settings \(n_seeds, steps differ\)"):
+        pin_settings(tmp_path, {"steps": 500, "n_seeds": 20})
+    assert json.loads((tmp_path / "settings.json").read_text()) == {"steps": 4000, "n_seeds": 100}
+
+    report = tmp_path / "eval" / "cell.json"
+    write_json(report, {"mean_reward": 0.5})
+    monkeypatch.setattr(Path, "replace", lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))  # killed mid-write
+    with pytest.raises(KeyboardInterrupt):
+        write_json(report, {"mean_reward": 0.9})
+    assert json.loads(report.read_text()) == {"mean_reward": 0.5}  # the old file, whole

@@ -24,6 +24,9 @@ def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_p
     assert [p.name for p in (out / "train").iterdir()] == ["target_only"]
     assert len(list((out / "eval").glob("target_only__*.json"))) == 3
 
+    # the folder holds cells of one set of settings: a resume at others is refused, nothing touched
+    other = run_cli(study + ["--seed", "7"])
+    assert other.returncode == 1 and "made with other settings (seed differ)" in other.stderr
     # the rest by two one-thread workers sharing the cells
     result = run_cli(study + ["--jobs", "2"], timeout=1500)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]

@@ -279,9 +279,10 @@ def test_human_demos_keep_their_own_time_and_robot_lockstep_would_not() -> None:
     for k in range(8):
         quadrant, seed = k % 4, DEFAULT_SEED + k
         robot = _acting_hand_xyz("robot", seed, quadrant)
-        same_time = _dtw_path(robot, _acting_hand_xyz("human", seed, quadrant, style=None))
+        for human_seed in (seed, seed + 20_000):  # the scene alone (another seed) does not move the path
+            same_time = _dtw_path(robot, _acting_hand_xyz("human", human_seed, quadrant, style=None))
+            lockstep.append(np.mean(np.abs(same_time[:, 0] - same_time[:, 1])))
         own_time = _dtw_path(robot, _acting_hand_xyz("human", seed + 20_000, quadrant))
-        lockstep.append(np.mean(np.abs(same_time[:, 0] - same_time[:, 1])))
         own.append(np.mean(np.abs(own_time[:, 0] - own_time[:, 1])))
     assert max(lockstep) < 6.0, lockstep  # steps off the diagonal, on average along the path
     assert np.median(own) > 3 * np.median(lockstep) and min(own) > np.median(lockstep), (own, lockstep)

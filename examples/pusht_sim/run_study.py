@@ -12,9 +12,10 @@
    scale and steps used) and ``results.png`` (bar plot).
 
 Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
-``cpu`` has the paper's demos (100 + 250) and 100 seeds with a network cheap enough to learn in
-4000 steps, about two hours on a 2-core CPU with ``--jobs 2``; ``paper`` is the paper's sizes
-(130k steps) and needs a GPU.
+``cpu`` has the paper's demos (100 + 250), its batch (32 + 32) and its 100 seeds, with the cheap
+``egobridge_pusht_cpu`` network, for 4000 steps: what fits about two hours on a 2-core CPU with
+``--jobs 2`` (docs/benchmarks.md has what it learns); ``paper`` is the paper's sizes (130k steps)
+and needs a GPU.
 
 ``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
 two-thread process on small tensors); they take trainings first, then evaluations, from a shared
@@ -25,14 +26,20 @@ same command continues from the finished cells (an interrupted training restarts
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from lerobot_egobridge.cotrain.runs import pin_settings
+from lerobot_egobridge.datasets.atomic import write_json
+from lerobot_egobridge.errors import EgoBridgeError
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -52,7 +59,7 @@ class Scale:
 SCALES = {
     "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
                    analyze_samples=48),
-    # from the Target Only learning curves in docs/benchmarks.md: 50 demos learn nothing in 4000 steps, 100 do
+    # 50 demos learn nothing (docs/benchmarks.md); 4000 steps x 5 methods at batch 32 + 32 is what 2 h allows
     "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=32, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }
@@ -121,8 +128,10 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     start = time.time()
     run(cmd, out / f"train_{run_dir.name}.log")
     wall = time.time() - start
-    timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps": scale.steps,
-                                  "steps_per_s": round(scale.steps / wall, 3)}))  # fmt: skip
+    if not ckpt.is_dir():
+        sys.exit(f"{run_dir}: lerobot-train ended without a final checkpoint; see train_{run_dir.name}.log")
+    write_json(timing, {"train_wall_s": round(wall, 1), "steps": scale.steps,
+                        "steps_per_s": round(scale.steps / wall, 3)})  # fmt: skip
     return ckpt
 
 
@@ -142,8 +151,7 @@ def hold_still(out: Path, scale: Scale, setting: str) -> dict:
     if not report.is_file():
         env = {"pusher": "triangle", "background": background, "t_shape": t_shape}
         result = run_actor_episodes(env, protocol_seeds(scale.n_seeds), HoldStill, scale.episode_length, progress=False)
-        report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(json.dumps({"env": [background, t_shape], **result.to_dict()}))
+        write_json(report, {"env": [background, t_shape], **result.to_dict()})
     return _summary(json.loads(report.read_text()))
 
 
@@ -159,8 +167,7 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         env = EgoBridgePushtEnvConfig(pusher="triangle", background=background, t_shape=t_shape,
                                 episode_length=scale.episode_length)
         result = evaluate_policy(str(ckpt), env, protocol_seeds(scale.n_seeds), batch_size=min(50, scale.n_seeds))
-        report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(json.dumps({"policy_path": str(ckpt), "env": [background, t_shape], **result.to_dict()}))
+        write_json(report, {"policy_path": str(ckpt), "env": [background, t_shape], **result.to_dict()})
     return _summary(json.loads(report.read_text()))
 
 
@@ -188,21 +195,27 @@ def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> 
 
 
 def run_workers(args: argparse.Namespace, out: Path) -> None:
-    """Start ``--jobs`` one-thread workers on the same study folder; the first failure stops them all."""
+    """Start ``--jobs`` one-thread workers on the same study folder; the first failure stops them all.
+    One ``--jobs`` run per folder at a time (a lock), as each start clears the claims of the last."""
+    lock = (out / "claims.lock").open("w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        sys.exit(f"{out}: another --jobs run of this study is using the folder")
     shutil.rmtree(out / "claims", ignore_errors=True)
     (out / "claims").mkdir()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     cmd = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
            "--methods", ",".join(args.methods), "--worker"]  # fmt: skip
     workers = [subprocess.Popen(cmd, env=env) for _ in range(args.jobs)]
-    while any(w.poll() is None for w in workers):
-        if any(w.returncode for w in workers):
-            for w in workers:
-                w.terminate()
-            sys.exit(f"a study worker failed (exit {next(w.returncode for w in workers if w.returncode)})")
+    while None in (codes := [w.poll() for w in workers]) and not any(codes):
         time.sleep(2)
-    if any(w.returncode for w in workers):
-        sys.exit("a study worker failed")
+    if any(codes):
+        for w in workers:
+            w.terminate()  # a worker turns SIGTERM into an exit that stops its lerobot-train too
+        for w in workers:
+            w.wait()
+        sys.exit(f"a study worker failed (exit {next(c for c in codes if c)})")
 
 
 def _summary(report: dict) -> dict:
@@ -296,9 +309,14 @@ def main(argv: list[str] | None = None) -> int:
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        pin_settings(out, {**asdict(scale), "seed": args.seed})
+    except EgoBridgeError as err:
+        sys.exit(str(err))
     start = time.time()
     data = collect(out, scale, args.workers)
     if args.worker:
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # unwinds subprocess.run, which kills its child
         work(out, data, scale, args.methods, args.seed)
         return 0
     if args.jobs > 1:

@@ -37,7 +37,9 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.cotrain.runs import parse_step_logs
+from lerobot_egobridge.cotrain.runs import parse_step_logs, pin_settings
+from lerobot_egobridge.datasets.atomic import write_json
+from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
 from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET  # human demos: scenes of their own
 
@@ -160,7 +162,7 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
             cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
         run_dir.parent.mkdir(parents=True, exist_ok=True)
         wall = run(cmd, log)
-        timing.write_text(json.dumps({"wall_s": round(wall, 1), "command": cmd}))
+        write_json(timing, {"wall_s": round(wall, 1), "command": cmd})
     last = parse_step_logs(log.read_text())[-1]  # the last logged training losses, as lerobot-train printed them
     return ckpt, {"train_wall_s": json.loads(timing.read_text())["wall_s"],
                   "final_log": {k: float(last[k]) for k in LOGGED if k in last}}
@@ -179,17 +181,16 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
         env_cfg = EgoBridgeViperXEnvConfig(quadrants=list(quadrants), observation_height=scale.height,
                                      observation_width=scale.width, episode_length=scale.episode_length)
         start = time.time()
-        result = evaluate_policy(str(ckpt), env_cfg, protocol_seeds(n), batch_size=n)
+        result = evaluate_policy(str(ckpt), env_cfg, protocol_seeds(n), batch_size=min(10, n))
         cell = {
             "n_episodes": len(result.seeds),
             "success_rate": result.success_95,  # share of episodes with info["is_success"] at some step
-            "success_rate_ci": wilson_interval(round(result.success_95 * len(result.seeds)), len(result.seeds)),
+            "success_rate_ci": wilson_interval(int(sum(result.successes_95)), len(result.seeds)),
             "mean_steps": float(sum(result.steps) / len(result.steps)),
             "quadrants": list(quadrants),
             "eval_wall_s": round(time.time() - start, 1),
         }
-        report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(json.dumps({"policy_path": str(ckpt), **cell, "episodes": asdict(result)}))
+        write_json(report, {"policy_path": str(ckpt), **cell, "episodes": asdict(result)})
     full = json.loads(report.read_text())
     return {k: full[k] for k in ("n_episodes", "success_rate", "success_rate_ci", "mean_steps", "quadrants",
                                  "eval_wall_s")}  # fmt: skip
@@ -222,10 +223,8 @@ def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, sett
             diff = (predicted[:, dims] - expert[:, dims]).reshape(len(items), 2, 3)
             errors.append(diff.norm(dim=-1).mean(dim=-1))
         errors = torch.cat(errors)
-        report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(json.dumps({"policy_path": str(ckpt), "dataset": str(data[name]),
-                                      "n_frames": len(errors), "n_episodes": dataset.num_episodes,
-                                      "xyz_error_cm": 100 * float(errors.mean())}))
+        write_json(report, {"policy_path": str(ckpt), "dataset": str(data[name]), "n_frames": len(errors),
+                            "n_episodes": dataset.num_episodes, "xyz_error_cm": 100 * float(errors.mean())})
     full = json.loads(report.read_text())
     return {k: full[k] for k in ("n_frames", "n_episodes", "xyz_error_cm")}
 
@@ -324,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
+                           "human_seed_offset": HUMAN_SEED_OFFSET})  # fmt: skip
+    except EgoBridgeError as err:
+        sys.exit(str(err))
     start = time.time()
     data = collect(out, scale, args.workers, args.data_seed)
     results: dict[str, dict] = {}

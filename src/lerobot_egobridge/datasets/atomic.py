@@ -4,6 +4,7 @@ never leaves a folder that loads as a valid dataset, and a rerun starts clean.""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -61,3 +62,12 @@ def atomic_dir(out: Path, overwrite: bool = False) -> Iterator[Path]:
         result.rename(out)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def write_json(path: Path, obj: object) -> None:
+    """Write JSON through a temp file renamed into place: a kill mid-write leaves the old file or none,
+    never a torn one that a resumed study would read as finished."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    tmp.write_text(json.dumps(obj, indent=1))
+    tmp.replace(path)

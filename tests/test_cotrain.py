@@ -204,17 +204,25 @@ def test_padded_human_samples_are_held_not_left_as_nan():
 
 def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, monkeypatch):
     import json
+    import re
     from pathlib import Path
 
     from lerobot_egobridge.cotrain.runs import pin_settings
     from lerobot_egobridge.datasets.atomic import write_json
     from lerobot_egobridge.errors import EgoBridgeError
 
-    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100})
-    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100})  # a resume with the same settings
-    with pytest.raises(EgoBridgeError, match=rf"{tmp_path}: made with other settings \(n_seeds, steps differ\)"):
-        pin_settings(tmp_path, {"steps": 500, "n_seeds": 20})
-    assert json.loads((tmp_path / "settings.json").read_text()) == {"steps": 4000, "n_seeds": 100}
+    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100, "speed": (1.3, 2.0)})
+    pin_settings(tmp_path, {"steps": 4000, "n_seeds": 100, "speed": (1.3, 2.0)})  # a resume with the same settings
+    with pytest.raises(EgoBridgeError, match=rf"{re.escape(str(tmp_path))}: made with other settings \(n_seeds, "
+                                             r"steps differ\)"):  # fmt: skip
+        pin_settings(tmp_path, {"steps": 500, "n_seeds": 20, "speed": (1.3, 2.0)})
+    assert json.loads((tmp_path / "settings.json").read_text()) == {"steps": 4000, "n_seeds": 100, "speed": [1.3, 2.0]}
+    # a folder with results from before settings were recorded is not adopted under today's settings
+    old = tmp_path / "old"
+    (old / "eval").mkdir(parents=True)
+    with pytest.raises(EgoBridgeError, match="holds results without a settings.json"):
+        pin_settings(old, {"steps": 4000})
+    assert not (old / "settings.json").exists()
 
     report = tmp_path / "eval" / "cell.json"
     write_json(report, {"mean_reward": 0.5})
@@ -222,3 +230,4 @@ def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, 
     with pytest.raises(KeyboardInterrupt):
         write_json(report, {"mean_reward": 0.9})
     assert json.loads(report.read_text()) == {"mean_reward": 0.5}  # the old file, whole
+    assert [p.name for p in report.parent.iterdir()] == ["cell.json"]  # and no temp file left beside it

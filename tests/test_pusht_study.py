@@ -31,6 +31,10 @@ def test_smoke_study_writes_the_table_the_plot_and_an_evaluable_checkpoint(tmp_p
     result = run_cli(study + ["--jobs", "2"], timeout=1500)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "train/target_only" not in result.stdout  # found done, not trained again
+    for method in ("egobridge", "cotrain", "standard_ot", "mmd"):  # each cell claimed by exactly one worker
+        assert result.stdout.count(f"--output_dir={out / 'train' / method}") == 1, result.stdout[-3000:]
+    for method in ("EgoBridge", "Cotrain", "Standard OT", "MMD"):
+        assert result.stdout.count(f"evaluating {method} on ") == 3, result.stdout[-3000:]
     assert sorted(p.name for p in (out / "train").iterdir()) == ["cotrain", "egobridge", "mmd", "standard_ot",
                                                                  "target_only"]  # fmt: skip
     summary = json.loads((out / "results.json").read_text())

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
+from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET
 from lerobot_egobridge.viperx.env import HAND_PINCH, HAND_START, ViperXEnv
 from lerobot_egobridge.viperx.experts import run_expert_episode
 from lerobot_egobridge.viperx.rig import ARMS as SIDES
@@ -134,13 +135,14 @@ def test_expert_succeeds(task: str, embodiment: str, seed: int, quadrant: int | 
 @pytest.mark.parametrize(("task", "embodiment"), [("quadrants", "robot"), ("quadrants", "human"),
                                                   ("relay", "robot"), ("relay", "human")])
 def test_expert_succeeds_on_at_least_18_of_20_demo_seeds(task: str, embodiment: str) -> None:
-    """The demos collect-viperx writes by default: seeds from DEFAULT_SEED, quadrants cycling 0..3."""
+    """The demos collect-viperx writes by default: robot seeds from DEFAULT_SEED, human ones HUMAN_SEED_OFFSET
+    above, quadrants cycling 0..3."""
     env = ViperXEnv(task=task, embodiment=embodiment, obs_type="state")
+    first = DEFAULT_SEED + (HUMAN_SEED_OFFSET if embodiment == "human" else 0)
     wins = [
-        run_expert_episode(env, DEFAULT_SEED + k, {"quadrant": k % 4} if task == "quadrants" else None)
-        for k in range(20)
+        run_expert_episode(env, first + k, {"quadrant": k % 4} if task == "quadrants" else None) for k in range(20)
     ]
-    assert sum(wins) >= 18, [DEFAULT_SEED + k for k, won in enumerate(wins) if not won]
+    assert sum(wins) >= 18, [first + k for k, won in enumerate(wins) if not won]
 
 
 def test_quadrant_restriction_and_seeding() -> None:

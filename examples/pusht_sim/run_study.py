@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -102,6 +103,11 @@ def collect(out: Path, scale: Scale, workers: int) -> Path:
     return data
 
 
+def preset_digest(preset: str) -> str:
+    """The preset file's content: a changed network under the same preset name is another study."""
+    return hashlib.sha256((REPO / "configs/policy" / f"{preset}.json").read_bytes()).hexdigest()[:16]
+
+
 def checkpoint(out: Path, method: str) -> Path:
     return out / "train" / method.lower().replace(" ", "_") / "checkpoints" / "last" / "pretrained_model"
 
@@ -116,6 +122,8 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     if run_dir.exists():
         print(f"restarting the interrupted training of {method}", flush=True)
         shutil.rmtree(run_dir)
+    for stale in (out / "eval").glob(f"{run_dir.name}__*.json"):
+        stale.unlink()  # evaluations of a checkpoint that is about to be replaced
     cmd = [
         str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs/policy' / (scale.preset + '.json')}",
         "--dataset.repo_id=local/pusht_robot", f"--dataset.root={data / 'robot'}",
@@ -194,27 +202,38 @@ def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> 
             evaluate(out, checkpoint(out, method), scale, method, setting)
 
 
-def run_workers(args: argparse.Namespace, out: Path) -> None:
-    """Start ``--jobs`` one-thread workers on the same study folder; the first failure stops them all.
-    One ``--jobs`` run per folder at a time (a lock), as each start clears the claims of the last."""
-    lock = (out / "claims.lock").open("w")
+def lock_folder(out: Path):
+    """One study run per folder at a time: two would train the same cells into the same run folders.
+    The returned file holds the lock for as long as it (or a worker that inherited it) stays open."""
+    lock = (out / "study.lock").open("w")
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        sys.exit(f"{out}: another --jobs run of this study is using the folder")
+        sys.exit(f"{out}: another run of this study is using the folder")
+    return lock
+
+
+def run_workers(args: argparse.Namespace, out: Path, lock) -> None:
+    """Start ``--jobs`` one-thread workers on the same study folder; the first failure, or a signal to this
+    process, stops them all. They inherit the folder's lock: a rerun is refused until the last of them ends."""
     shutil.rmtree(out / "claims", ignore_errors=True)
     (out / "claims").mkdir()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     cmd = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
            "--methods", ",".join(args.methods), "--worker"]  # fmt: skip
-    workers = [subprocess.Popen(cmd, env=env) for _ in range(args.jobs)]
-    while None in (codes := [w.poll() for w in workers]) and not any(codes):
-        time.sleep(2)
-    if any(codes):
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: sys.exit(143))
+    workers = [subprocess.Popen(cmd, env=env, pass_fds=(lock.fileno(),)) for _ in range(args.jobs)]
+    try:
+        while None in (codes := [w.poll() for w in workers]) and not any(codes):
+            time.sleep(2)
+    finally:
         for w in workers:
-            w.terminate()  # a worker turns SIGTERM into an exit that stops its lerobot-train too
+            if w.poll() is None:
+                w.terminate()  # a worker turns SIGTERM into an exit that stops its lerobot-train too
         for w in workers:
             w.wait()
+    if any(codes):
         sys.exit(f"a study worker failed (exit {next(c for c in codes if c)})")
 
 
@@ -297,8 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=min(4, os.cpu_count() or 1))
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--methods", type=lambda s: s.split(","), default=list(METHODS),
-                        help="comma-separated subset to train and evaluate (e.g. to run two study processes side by "
-                             "side on two cores); the table is written once every method has its results")
+                        help="comma-separated subset to train and evaluate; the table is written once every method "
+                             "has its results (to share cores, use --jobs)")
     parser.add_argument("--jobs", type=int, default=1,
                         help="worker processes of one thread each that share the cells (2 on a 2-core machine)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one of --jobs' processes
@@ -310,9 +329,10 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
     try:
-        pin_settings(out, {**asdict(scale), "seed": args.seed})
+        pin_settings(out, {**asdict(scale), "seed": args.seed, "preset_sha256": preset_digest(scale.preset)})
     except EgoBridgeError as err:
         sys.exit(str(err))
+    lock = None if args.worker else lock_folder(out)  # workers run under their parent's lock
     start = time.time()
     data = collect(out, scale, args.workers)
     if args.worker:
@@ -320,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
         work(out, data, scale, args.methods, args.seed)
         return 0
     if args.jobs > 1:
-        run_workers(args, out)
+        run_workers(args, out, lock)
     results: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}
     for method in args.methods:
@@ -347,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     alignment = report.analyze(ckpts["EgoBridge"], data / "robot", data / "human", out / "alignment",
                                compare=ckpts["Cotrain"], samples=scale.analyze_samples, names=("EgoBridge", "Cotrain"))
     summary["alignment"] = alignment["metrics"]
-    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    write_json(out / "results.json", summary)
     (out / "results.md").write_text(markdown(summary["ours"], args.scale, scale, summary["hold_still"]) + "\n"
                                     + report.markdown(alignment, "alignment"))  # fmt: skip
     plot(summary["ours"], out / "results.png", args.scale, summary["hold_still"])

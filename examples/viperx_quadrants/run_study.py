@@ -29,8 +29,10 @@ by a learning curve, so expect success rates near zero from it.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -150,6 +152,11 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
     log = out / f"train_{slug(method)}.log"
     timing = out / "train" / f"{slug(method)}.time.json"
     if not ckpt.is_dir():
+        if run_dir.exists():
+            print(f"restarting the interrupted training of {method}", flush=True)
+            shutil.rmtree(run_dir)  # lerobot-train refuses an existing output_dir without --resume
+        for stale in (out / "eval").glob(f"{slug(method)}__*.json"):
+            stale.unlink()  # results of a checkpoint that is about to be replaced
         cmd = [
             str(BIN / "lerobot-train"), f"--config_path={PRESET}",
             "--dataset.repo_id=local/viperx_robot", f"--dataset.root={data['robot']}",
@@ -162,9 +169,12 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
             cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
         run_dir.parent.mkdir(parents=True, exist_ok=True)
         wall = run(cmd, log)
+        if not ckpt.is_dir():
+            sys.exit(f"{run_dir}: lerobot-train ended without a final checkpoint; see {log}")
         write_json(timing, {"wall_s": round(wall, 1), "command": cmd})
     last = parse_step_logs(log.read_text())[-1]  # the last logged training losses, as lerobot-train printed them
-    return ckpt, {"train_wall_s": json.loads(timing.read_text())["wall_s"],
+    wall_s = json.loads(timing.read_text())["wall_s"] if timing.is_file() else None  # None: trained elsewhere
+    return ckpt, {"train_wall_s": wall_s,
                   "final_log": {k: float(last[k]) for k in LOGGED if k in last}}
 
 
@@ -319,13 +329,16 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.update(HF_HUB_OFFLINE="1", OMP_NUM_THREADS=str(args.threads), MKL_NUM_THREADS=str(args.threads))
     import torch
 
+    from lerobot_egobridge.viperx.experts import HumanStyle  # imports mujoco, so after MUJOCO_GL
+
     torch.set_num_threads(args.threads)
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
     try:
         pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
-                           "human_seed_offset": HUMAN_SEED_OFFSET})  # fmt: skip
+                           "human_seed_offset": HUMAN_SEED_OFFSET, "human_style": asdict(HumanStyle()),
+                           "preset_sha256": hashlib.sha256(PRESET.read_bytes()).hexdigest()[:16]})  # fmt: skip
     except EgoBridgeError as err:
         sys.exit(str(err))
     start = time.time()

@@ -138,6 +138,7 @@ def evaluate_policy(
         for start in tqdm(range(0, len(seeds), batch_size), desc="batches"):
             batch = seeds[start : start + batch_size]
             padded = batch + [batch[-1]] * (batch_size - len(batch))
+            torch.manual_seed(batch[0])  # the sampler's noise: a cell's numbers never depend on what ran before it
             with torch.no_grad():
                 data = rollout(vec, policy, env_pre, env_post, preprocessor, postprocessor, seeds=padded)
             n_steps = data["done"].shape[1]

@@ -59,8 +59,12 @@ def train_on_synthetic(out: Path, config_path: Path, steps: int, alignment: str)
 def pin_settings(out: Path, settings: dict) -> None:
     """A study folder holds cells made at one set of settings: the first run records them in
     ``settings.json``, a later run (a resume) must bring the same ones, so old cells never pass as new."""
+    settings = json.loads(json.dumps(settings))  # as the file will hold them (tuples become lists)
     stamp = out / "settings.json"
     if not stamp.is_file():
+        if out.is_dir() and any(out.iterdir()):
+            raise EgoBridgeError(f"{out}: holds results without a settings.json (made before settings were "
+                                 "recorded); pass another --out or remove the folder")  # fmt: skip
         write_json(stamp, settings)
         return
     before = json.loads(stamp.read_text())

@@ -69,5 +69,8 @@ def write_json(path: Path, obj: object) -> None:
     never a torn one that a resumed study would read as finished."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=1))
-    tmp.replace(path)
+    try:
+        tmp.write_text(json.dumps(obj, indent=1))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -13,9 +13,9 @@
 
 Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
 ``cpu`` has the paper's demos (100 + 250), its batch (32 + 32) and its 100 seeds, with the cheap
-``egobridge_pusht_cpu`` network, for 4000 steps: what fits about two hours on a 2-core CPU with
-``--jobs 2`` (docs/benchmarks.md has what it learns); ``paper`` is the paper's sizes (130k steps)
-and needs a GPU.
+``egobridge_pusht_cpu`` network, for 4000 steps: 2.4 h on a 2-core CPU with ``--jobs 2``, where
+every method pushes a little and none has learnt the task (docs/benchmarks.md); ``paper`` is
+the paper's sizes (130k steps) and needs a GPU.
 
 ``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
 two-thread process on small tensors); they take trainings first, then evaluations, from a shared
@@ -60,7 +60,7 @@ class Scale:
 SCALES = {
     "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
                    analyze_samples=48),
-    # 50 demos learn nothing (docs/benchmarks.md); 4000 steps x 5 methods at batch 32 + 32 is what 2 h allows
+    # 50 demos learn nothing (docs/benchmarks.md); 4000 steps x 5 methods at batch 32 + 32: 2.4 h with --jobs 2
     "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=32, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }

@@ -49,7 +49,7 @@ def test_presets_lists_every_shipped_preset_with_a_path_lerobot_train_can_read(c
 
     assert cli.main(["presets"]) == 0
     out = capsys.readouterr().out
-    for name in ("egobridge_tiny", "egobridge_real", "egobridge_pusht_cpu", "egobridge_pusht_paper"):
+    for name in ("egobridge_tiny", "egobridge_real", "egobridge_pusht_cpu", "egobridge_pusht_paper", "egobridge_viperx_cpu"):
         path = preset_path(name)
         assert f"{name}" in out and str(path) in out
         assert json.loads(path.read_text())["policy"]["type"] == "egobridge"

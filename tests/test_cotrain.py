@@ -207,7 +207,7 @@ def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, 
     import re
     from pathlib import Path
 
-    from lerobot_egobridge.cotrain.runs import pin_settings
+    from lerobot_egobridge.cotrain.study_folder import pin_settings
     from lerobot_egobridge.datasets.atomic import write_json
     from lerobot_egobridge.errors import EgoBridgeError
 

@@ -175,6 +175,28 @@ def test_save_and_reload_round_trip_keeps_human_stems_and_outputs(tmp_path):
     torch.testing.assert_close(loaded.encode_human(batch), policy.encode_human(batch))
 
 
+def test_small_conv_trunk_serves_the_transformer_stems_and_round_trips(tmp_path):
+    """image_encoder=small_conv is one mechanism for both backbones: every vision stem of the
+    transformer gets the CPU trunk (stride 8, its own channels), trains both embodiments, reloads."""
+    from lerobot_egobridge.policy.small_conv import SmallConvTrunk
+
+    torch.manual_seed(0)
+    cfg = make_config(image_encoder="small_conv")
+    policy = EgoBridgePolicy(cfg)
+    stems = [policy.model.ego_stem, *policy.model.wrist_stems]
+    assert len(stems) == 2 and all(isinstance(s.backbone, SmallConvTrunk) for s in stems)
+    assert stems[0].backbone(torch.rand(1, *IMG)).shape == (1, 64, 4, 4)  # 32x32 -> 4x4 patches
+    batch = make_batch(cfg)
+    loss, log = policy.forward(batch)
+    loss.backward()
+    assert torch.isfinite(loss) and {"robot_bc", "human_bc", "align_loss"} <= set(log)
+    assert all(p.grad is not None for p in policy.model.ego_stem.backbone.parameters())
+    policy.eval().save_pretrained(tmp_path)
+    loaded = EgoBridgePolicy.from_pretrained(tmp_path).eval()
+    assert isinstance(loaded.model.ego_stem.backbone, SmallConvTrunk)
+    torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
+
+
 def make_pusht_like_config(**overrides) -> EgoBridgeConfig:
     cfg = EgoBridgeConfig(**{
         **TINY, "backbone": "diffusion", "chunk_size": 8, "n_action_steps": 4, "down_dims": (16, 32),

@@ -65,7 +65,7 @@ def check_smoke_outputs(out: Path) -> None:
 def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
     cmd = [sys.executable, str(REPO / "examples/viperx_quadrants/run_study.py"), "--scale", "smoke",
            "--out", str(tmp_path)]
-    result = run_cli(cmd, timeout=1200)
+    result = run_cli(cmd + ["--jobs", "2"], timeout=1200)  # two workers share the cells
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     out = tmp_path / "smoke"
     check_smoke_outputs(out)

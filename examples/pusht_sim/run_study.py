@@ -26,19 +26,16 @@ same command continues from the finished cells (an interrupted training restarts
 from __future__ import annotations
 
 import argparse
-import fcntl
 import hashlib
 import json
 import os
-import shutil
-import signal
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.cotrain.runs import pin_settings
+from lerobot_egobridge.cotrain.study_folder import lock_folder, pin_settings, run_workers, train_once, work_cells
 from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 
@@ -114,16 +111,7 @@ def checkpoint(out: Path, method: str) -> Path:
 
 def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     alignment, with_human = METHODS[method]
-    ckpt = checkpoint(out, method)
-    run_dir = ckpt.parents[2]
-    timing = out / f"train_{run_dir.name}.time.json"
-    if ckpt.is_dir():
-        return ckpt
-    if run_dir.exists():
-        print(f"restarting the interrupted training of {method}", flush=True)
-        shutil.rmtree(run_dir)
-    for stale in (out / "eval").glob(f"{run_dir.name}__*.json"):
-        stale.unlink()  # evaluations of a checkpoint that is about to be replaced
+    run_dir = checkpoint(out, method).parents[2]
     cmd = [
         str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs/policy' / (scale.preset + '.json')}",
         "--dataset.repo_id=local/pusht_robot", f"--dataset.root={data / 'robot'}",
@@ -132,15 +120,9 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     ]
     if with_human:
         cmd += ["--policy.human_repo_id=local/pusht_human", f"--policy.human_root={data / 'human'}"]
-    run_dir.parent.mkdir(parents=True, exist_ok=True)
-    start = time.time()
-    run(cmd, out / f"train_{run_dir.name}.log")
-    wall = time.time() - start
-    if not ckpt.is_dir():
-        sys.exit(f"{run_dir}: lerobot-train ended without a final checkpoint; see train_{run_dir.name}.log")
-    write_json(timing, {"train_wall_s": round(wall, 1), "steps": scale.steps,
-                        "steps_per_s": round(scale.steps / wall, 3)})  # fmt: skip
-    return ckpt
+    stale = list((out / "eval").glob(f"{run_dir.name}__*.json"))  # evaluations of a checkpoint to be replaced
+    return train_once(cmd, run_dir, out / f"train_{run_dir.name}.log", out / f"train_{run_dir.name}.time.json",
+                      stale, scale.steps)
 
 
 def training_time(out: Path, method: str) -> dict:
@@ -180,61 +162,19 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
 
 
 def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> None:
-    """One of ``--jobs`` workers: claims the next free cell (trainings first, the human-data ones before Target Only
-    as they cost twice as much, then the evaluations whose checkpoint exists) until none is left."""
-    claims = out / "claims"
-    pending = [("train", m, "") for m in sorted(methods, key=lambda m: not METHODS[m][1])]
-    pending += [("eval", m, s) for m in methods for s in SETTINGS]
-    while pending:
-        ready = [cell for cell in pending if cell[0] == "train" or checkpoint(out, cell[1]).is_dir()]
-        if not ready:
-            time.sleep(5)  # another worker is training the checkpoint these evaluations need
-            continue
-        kind, method, setting = cell = ready[0]
-        pending.remove(cell)
-        try:
-            (claims / f"{kind}__{method}__{setting}").open("x").close()
-        except FileExistsError:
-            continue  # another worker has it
+    """One of ``--jobs`` workers: trainings first (the human-data ones before Target Only, as they cost twice
+    as much), then the evaluations whose checkpoint exists, until none is left."""
+    cells = [("train", m, "") for m in sorted(methods, key=lambda m: not METHODS[m][1])]
+    cells += [("eval", m, s) for m in methods for s in SETTINGS]
+
+    def do(cell: tuple) -> None:
+        kind, method, setting = cell
         if kind == "train":
             train(out, data, scale, method, seed)
         else:
             evaluate(out, checkpoint(out, method), scale, method, setting)
 
-
-def lock_folder(out: Path):
-    """One study run per folder at a time: two would train the same cells into the same run folders.
-    The returned file holds the lock for as long as it (or a worker that inherited it) stays open."""
-    lock = (out / "study.lock").open("w")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        sys.exit(f"{out}: another run of this study is using the folder")
-    return lock
-
-
-def run_workers(args: argparse.Namespace, out: Path, lock) -> None:
-    """Start ``--jobs`` one-thread workers on the same study folder; the first failure, or a signal to this
-    process, stops them all. They inherit the folder's lock: a rerun is refused until the last of them ends."""
-    shutil.rmtree(out / "claims", ignore_errors=True)
-    (out / "claims").mkdir()
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    cmd = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
-           "--methods", ",".join(args.methods), "--worker"]  # fmt: skip
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: sys.exit(143))
-    workers = [subprocess.Popen(cmd, env=env, pass_fds=(lock.fileno(),)) for _ in range(args.jobs)]
-    try:
-        while None in (codes := [w.poll() for w in workers]) and not any(codes):
-            time.sleep(2)
-    finally:
-        for w in workers:
-            if w.poll() is None:
-                w.terminate()  # a worker turns SIGTERM into an exit that stops its lerobot-train too
-        for w in workers:
-            w.wait()
-    if any(codes):
-        sys.exit(f"a study worker failed (exit {next(c for c in codes if c)})")
+    work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
 
 
 def _summary(report: dict) -> dict:
@@ -325,22 +265,26 @@ def main(argv: list[str] | None = None) -> int:
     unknown = sorted(set(args.methods) - set(METHODS))
     if unknown:
         parser.error(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
+    try:
+        return study(args)
+    except EgoBridgeError as err:  # a locked or mismatched folder, a failed training: one line, exit 1
+        sys.exit(str(err))
+
+
+def study(args: argparse.Namespace) -> int:
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        pin_settings(out, {**asdict(scale), "seed": args.seed, "preset_sha256": preset_digest(scale.preset)})
-    except EgoBridgeError as err:
-        sys.exit(str(err))
+    pin_settings(out, {**asdict(scale), "seed": args.seed, "preset_sha256": preset_digest(scale.preset)})
     lock = None if args.worker else lock_folder(out)  # workers run under their parent's lock
     start = time.time()
     data = collect(out, scale, args.workers)
     if args.worker:
-        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # unwinds subprocess.run, which kills its child
         work(out, data, scale, args.methods, args.seed)
         return 0
     if args.jobs > 1:
-        run_workers(args, out, lock)
+        run_workers([sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed",
+                     str(args.seed), "--methods", ",".join(args.methods), "--worker"], args.jobs, out, lock)
     results: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}
     for method in args.methods:

@@ -32,14 +32,14 @@ import argparse
 import hashlib
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.cotrain.runs import parse_step_logs, pin_settings
+from lerobot_egobridge.cotrain.runs import parse_step_logs
+from lerobot_egobridge.cotrain.study_folder import lock_folder, pin_settings, run_workers, train_once, work_cells
 from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
@@ -47,7 +47,6 @@ from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET  # human demos: s
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-PRESET = REPO / "configs" / "policy" / "egobridge_tiny.json"
 ROBOT_QUADRANTS = (0, 1, 2)
 HUMAN_QUADRANTS = (0, 1, 2, 3)
 HELD_OUT = 3
@@ -55,6 +54,7 @@ HELD_OUT = 3
 
 @dataclass(frozen=True)
 class Scale:
+    preset: str  # configs/policy/<preset>.json
     robot_episodes: int  # spread evenly over quadrants 0, 1, 2
     human_episodes: int  # spread evenly over quadrants 0..3
     height: int  # render size of every camera (native 480x640)
@@ -68,9 +68,9 @@ class Scale:
 
 
 SCALES = {
-    "smoke": Scale(1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1, episode_length=8,
+    "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1, episode_length=8,
                    probe_episodes=1),
-    "cpu": Scale(18, 24, 48, 64, steps=300, batch_size=8, n_seeds_heldout=50, n_seeds_seen=50, episode_length=250,
+    "cpu": Scale("egobridge_viperx_cpu", 18, 24, 48, 64, steps=300, batch_size=8, n_seeds_heldout=50, n_seeds_seen=50, episode_length=250,
                  probe_episodes=3),
 }
 METHODS = {  # name -> (alignment, pairing, uses human data)
@@ -95,17 +95,6 @@ PAPER = {  # real-robot drawer task: (all drawers SR, Beh. Gen. SR) in %, tables
 
 def slug(name: str) -> str:
     return name.lower().replace(" ", "_").replace("-", "")
-
-
-def run(cmd: list[str], log: Path) -> float:
-    """Run one step of the study; its output goes to a log file, a failure stops the study."""
-    print("$", " ".join(cmd), flush=True)
-    start = time.time()
-    with log.open("w") as f:
-        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
-    if code != 0:
-        sys.exit(f"study step failed (exit {code}); see {log}")
-    return time.time() - start
 
 
 def probe_name(setting: str) -> str:
@@ -145,37 +134,39 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
     return {e: data / e for e in jobs}
 
 
-def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int) -> tuple[Path, dict]:
+def preset_file(scale: Scale) -> Path:
+    return REPO / "configs" / "policy" / f"{scale.preset}.json"
+
+
+def checkpoint(out: Path, method: str) -> Path:
+    return out / "train" / slug(method) / "checkpoints" / "last" / "pretrained_model"
+
+
+def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int) -> Path:
     alignment, pairing, with_human = METHODS[method]
-    run_dir = out / "train" / slug(method)
-    ckpt = run_dir / "checkpoints" / "last" / "pretrained_model"
-    log = out / f"train_{slug(method)}.log"
+    run_dir = checkpoint(out, method).parents[2]
+    cmd = [
+        str(BIN / "lerobot-train"), f"--config_path={preset_file(scale)}",
+        "--dataset.repo_id=local/viperx_robot", f"--dataset.root={data['robot']}",
+        f"--policy.alignment={alignment}", f"--policy.pairing={pairing}", f"--steps={scale.steps}",
+        f"--save_freq={scale.steps}",
+        f"--log_freq={max(1, scale.steps // 30)}", f"--batch_size={scale.batch_size}", f"--seed={seed}",
+        f"--output_dir={run_dir}",
+    ]  # fmt: skip
+    if with_human:
+        cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
+    stale = list((out / "eval").glob(f"{slug(method)}__*.json"))  # results of a checkpoint about to be replaced
+    return train_once(cmd, run_dir, out / f"train_{slug(method)}.log", out / "train" / f"{slug(method)}.time.json",
+                      stale, scale.steps)
+
+
+def training(out: Path, method: str) -> dict:
+    """Wall time, steps/s and the last logged training losses, as lerobot-train printed them."""
     timing = out / "train" / f"{slug(method)}.time.json"
-    if not ckpt.is_dir():
-        if run_dir.exists():
-            print(f"restarting the interrupted training of {method}", flush=True)
-            shutil.rmtree(run_dir)  # lerobot-train refuses an existing output_dir without --resume
-        for stale in (out / "eval").glob(f"{slug(method)}__*.json"):
-            stale.unlink()  # results of a checkpoint that is about to be replaced
-        cmd = [
-            str(BIN / "lerobot-train"), f"--config_path={PRESET}",
-            "--dataset.repo_id=local/viperx_robot", f"--dataset.root={data['robot']}",
-            f"--policy.alignment={alignment}", f"--policy.pairing={pairing}", f"--steps={scale.steps}",
-            f"--save_freq={scale.steps}",
-            f"--log_freq={max(1, scale.steps // 30)}", f"--batch_size={scale.batch_size}", f"--seed={seed}",
-            f"--output_dir={run_dir}",
-        ]
-        if with_human:
-            cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
-        run_dir.parent.mkdir(parents=True, exist_ok=True)
-        wall = run(cmd, log)
-        if not ckpt.is_dir():
-            sys.exit(f"{run_dir}: lerobot-train ended without a final checkpoint; see {log}")
-        write_json(timing, {"wall_s": round(wall, 1), "command": cmd})
-    last = parse_step_logs(log.read_text())[-1]  # the last logged training losses, as lerobot-train printed them
-    wall_s = json.loads(timing.read_text())["wall_s"] if timing.is_file() else None  # None: trained elsewhere
-    return ckpt, {"train_wall_s": wall_s,
-                  "final_log": {k: float(last[k]) for k in LOGGED if k in last}}
+    last = parse_step_logs((out / f"train_{slug(method)}.log").read_text())[-1]
+    times = json.loads(timing.read_text()) if timing.is_file() else {}  # none: trained elsewhere
+    return {"train_wall_s": times.get("train_wall_s"), "steps_per_s": times.get("steps_per_s"),
+            "final_log": {k: float(last[k]) for k in LOGGED if k in last}}  # fmt: skip
 
 
 def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> dict:
@@ -244,7 +235,7 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         f"# ViperX quadrant (behaviour generalisation) study, scale `{scale_name}`",
         "",
         f"Ours: {scale.robot_episodes} robot demos (quadrants 0-2) + {scale.human_episodes} human demos "
-        f"(quadrants 0-3) at {scale.height}x{scale.width}, preset `egobridge_tiny`, {scale.steps} training steps "
+        f"(quadrants 0-3) at {scale.height}x{scale.width}, preset `{scale.preset}`, {scale.steps} training steps "
         f"at batch {scale.batch_size}, episodes of {scale.episode_length} steps, success = `info[\"is_success\"]` "
         f"at any step; xyz err = offline mean per-arm end-effector distance (cm) between the first predicted "
         f"action and the expert's on {scale.probe_episodes} unseen robot demos per setting, every 2nd frame. "
@@ -255,8 +246,8 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         "",
         "| Method | " + " | ".join(f"{s} SR [95% CI] (n)" for s in SETTINGS) + " | "
         + " | ".join(f"{s} xyz err (cm)" for s in SETTINGS)
-        + " | Paper Drawer SR | Paper Beh. Gen. SR | latent W2 (scale-free) | Train wall (s) |",
-        "|---|" + "---|" * (2 * len(SETTINGS) + 4),
+        + " | Paper Drawer SR | Paper Beh. Gen. SR | latent W2 (scale-free) | Train wall (s) | steps/s |",
+        "|---|" + "---|" * (2 * len(SETTINGS) + 5),
     ]
     for method in METHODS:
         row = summary["ours"][method]
@@ -272,7 +263,7 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
               else "-")  # fmt: skip
         drawer, generalisation = PAPER[method]
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {drawer:.0f}% | {generalisation:.0f}% | {w2} | "
-                     f"{summary['training'][method]['train_wall_s']} |")
+                     f"{summary['training'][method]['train_wall_s']} | {summary['training'][method]['steps_per_s']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -312,21 +303,49 @@ def plot(summary: dict, path: Path, scale_name: str) -> None:
     plt.close(fig)
 
 
+def work(out: Path, data: dict[str, Path], scale: Scale, seed: int) -> None:
+    """One of ``--jobs`` workers: trainings first (the human-data ones before Target Only, as they cost more),
+    then the evaluations and offline action errors of each checkpoint that exists, until none is left."""
+    cells = [("train", m, "") for m in sorted(METHODS, key=lambda m: not METHODS[m][2])]
+    cells += [(kind, m, s) for m in METHODS for s in SETTINGS for kind in ("eval", "error")]
+
+    def do(cell: tuple) -> None:
+        kind, method, setting = cell
+        if kind == "train":
+            train(out, data, scale, method, seed)
+        elif kind == "eval":
+            evaluate(out, checkpoint(out, method), scale, method, setting)
+        else:
+            action_error(out, checkpoint(out, method), data, method, setting)
+
+    work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", choices=list(SCALES), default="smoke")
     parser.add_argument("--out", type=Path, default=Path("outputs/viperx_study"))
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                         help="> 1: collect the robot and human demos at once")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="worker processes of one thread each that share the cells (2 on a 2-core machine)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch threads per step (1 is fastest on a small shared CPU: more threads only contend)")
     parser.add_argument("--seed", type=int, default=1000, help="training seed")
     parser.add_argument("--data-seed", type=int, default=DEFAULT_SEED,
                         help="first demo seed (eval seeds are 101..9999)")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one of --jobs' processes
     args = parser.parse_args(argv)
     # every step (the lerobot subprocesses and the in-process evaluation) inherits these
     os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported by the evaluation
     os.environ.update(HF_HUB_OFFLINE="1", OMP_NUM_THREADS=str(args.threads), MKL_NUM_THREADS=str(args.threads))
+    try:
+        return study(args)
+    except EgoBridgeError as err:  # a locked or mismatched folder, a failed training: one line, exit 1
+        sys.exit(str(err))
+
+
+def study(args: argparse.Namespace) -> int:
     import torch
 
     from lerobot_egobridge.viperx.experts import HumanStyle  # imports mujoco, so after MUJOCO_GL
@@ -335,21 +354,23 @@ def main(argv: list[str] | None = None) -> int:
     scale = SCALES[args.scale]
     out = args.out / args.scale
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
-                           "human_seed_offset": HUMAN_SEED_OFFSET, "human_style": asdict(HumanStyle()),
-                           "preset_sha256": hashlib.sha256(PRESET.read_bytes()).hexdigest()[:16]})  # fmt: skip
-    except EgoBridgeError as err:
-        sys.exit(str(err))
+    pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
+                       "human_seed_offset": HUMAN_SEED_OFFSET, "human_style": asdict(HumanStyle()),
+                       "preset_sha256": hashlib.sha256(preset_file(scale).read_bytes()).hexdigest()[:16]})  # fmt: skip
+    lock = None if args.worker else lock_folder(out)  # workers run under their parent's lock
     start = time.time()
     data = collect(out, scale, args.workers, args.data_seed)
+    if args.worker:
+        work(out, data, scale, args.seed)
+        return 0
+    if args.jobs > 1:
+        run_workers([sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed",
+                     str(args.seed), "--data-seed", str(args.data_seed), "--worker"], args.jobs, out, lock)  # fmt: skip
     results: dict[str, dict] = {}
-    training: dict[str, dict] = {}
     errors: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}
     for method in METHODS:
-        ckpt, training[method] = train(out, data, scale, method, args.seed)
-        ckpts[method] = ckpt
+        ckpt = ckpts[method] = train(out, data, scale, method, args.seed)
         results[method] = {setting: evaluate(out, ckpt, scale, method, setting) for setting in SETTINGS}
         errors[method] = {setting: action_error(out, ckpt, data, method, setting) for setting in SETTINGS}
     summary = {
@@ -361,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": round(time.time() - start, 1),  # this invocation (a resumed run counts only its own part)
         "ours": results,
         "action_error": errors,
-        "training": training,
+        "training": {method: training(out, method) for method in METHODS},
         "paper": {m: {"drawer_sr": d / 100, "behaviour_generalisation_sr": g / 100} for m, (d, g) in PAPER.items()},
     }
     from lerobot_egobridge.analysis import report
@@ -369,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     alignment = report.analyze(ckpts["EgoBridge"], data["robot"], data["human"], out / "alignment",
                                compare=ckpts["Co-train"], samples=256, names=("EgoBridge", "Co-train"))
     summary["alignment"] = alignment["metrics"]
-    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    write_json(out / "results.json", summary)
     (out / "results.md").write_text(markdown(summary, args.scale, scale) + "\n" + report.markdown(alignment, "alignment"))
     plot(summary, out / "results.png", args.scale)
     print((out / "results.md").read_text())

@@ -7,14 +7,12 @@ their own runs' logs with ``parse_step_logs``).
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import subprocess
 import sys
 from pathlib import Path
 
-from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 
 
@@ -54,21 +52,3 @@ def train_on_synthetic(out: Path, config_path: Path, steps: int, alignment: str)
         sys.stderr.write(result.stderr[-4000:])
         raise EgoBridgeError(f"lerobot-train exited with {result.returncode}")
     return parse_step_logs(result.stdout + result.stderr)
-
-
-def pin_settings(out: Path, settings: dict) -> None:
-    """A study folder holds cells made at one set of settings: the first run records them in
-    ``settings.json``, a later run (a resume) must bring the same ones, so old cells never pass as new."""
-    settings = json.loads(json.dumps(settings))  # as the file will hold them (tuples become lists)
-    stamp = out / "settings.json"
-    if not stamp.is_file():
-        if out.is_dir() and any(out.iterdir()):
-            raise EgoBridgeError(f"{out}: holds results without a settings.json (made before settings were "
-                                 "recorded); pass another --out or remove the folder")  # fmt: skip
-        write_json(stamp, settings)
-        return
-    before = json.loads(stamp.read_text())
-    changed = sorted(k for k in {**before, **settings} if before.get(k) != settings.get(k))
-    if changed:
-        raise EgoBridgeError(f"{out}: made with other settings ({', '.join(changed)} differ); "
-                             "pass another --out or remove the folder")  # fmt: skip

@@ -18,6 +18,7 @@ from torch import Tensor, nn
 
 from lerobot_egobridge.policy.backbone_transformer import load_resnet18_weights
 from lerobot_egobridge.policy.configuration_egobridge import DIFFUSION_FIELDS, EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.small_conv import SmallConvTrunk
 
 
 def diffusion_config(config: EgoBridgeConfig) -> DiffusionConfig:
@@ -44,21 +45,6 @@ def diffusion_config(config: EgoBridgeConfig) -> DiffusionConfig:
             "push_to_hub": False,
         }
     )
-
-
-class SmallConvTrunk(nn.Sequential):
-    """A CPU-sized image trunk in place of ResNet-18's conv stages (~0.1 M parameters, ~15x cheaper
-    per image on 2 cores): three stride-2 convolutions and one stride-1, GroupNorm + ReLU, so a
-    96x96 frame becomes a 12x12 map for LeRobot's spatial-softmax keypoints."""
-
-    def __init__(self, channels: tuple[int, ...] = (32, 64, 64, 64)):
-        layers: list[nn.Module] = []
-        c_in = 3
-        for i, c in enumerate(channels):
-            kernel, stride = (5, 2) if i == 0 else (3, 2 if i < 3 else 1)
-            layers += [nn.Conv2d(c_in, c, kernel, stride, padding=kernel // 2), nn.GroupNorm(8, c), nn.ReLU()]
-            c_in = c
-        super().__init__(*layers)
 
 
 def _rgb_encoders(net: DiffusionModel) -> list[nn.Module]:

@@ -17,6 +17,7 @@ from torch import Tensor, nn
 
 from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.small_conv import SmallConvTrunk
 
 
 def load_resnet18_weights(trunk: nn.Sequential, weights_path: str) -> None:
@@ -65,10 +66,11 @@ class QueryStem(nn.Module):
 
 
 class VisionStem(nn.Module):
-    """ResNet-18 up to its last conv block, patches -> d_proj, then a QueryStem.
+    """An image trunk, patches -> d_proj, then a QueryStem.
 
-    Weights start random unless ``weights_path`` names a local torchvision ResNet-18 state dict:
-    nothing is downloaded.
+    The trunk is ResNet-18 up to its last conv block (the paper's), or with ``image_encoder="small_conv"``
+    the CPU-sized :class:`SmallConvTrunk`. ResNet weights start random unless ``weights_path`` names a
+    local torchvision ResNet-18 state dict: nothing is downloaded.
     """
 
     def __init__(
@@ -79,16 +81,22 @@ class VisionStem(nn.Module):
         heads: int,
         head_dim: int,
         weights_path: str | None = None,
+        image_encoder: str = "resnet",
     ):
         super().__init__()
-        self.backbone = nn.Sequential(*list(torchvision.models.resnet18(weights=None).children())[:-2])
-        if weights_path is not None:
-            load_resnet18_weights(self.backbone, weights_path)
-        self.proj = nn.Linear(512, d_proj)
+        if image_encoder == "small_conv":
+            self.backbone = SmallConvTrunk()
+            channels = self.backbone.out_channels
+        else:
+            self.backbone = nn.Sequential(*list(torchvision.models.resnet18(weights=None).children())[:-2])
+            channels = 512
+            if weights_path is not None:
+                load_resnet18_weights(self.backbone, weights_path)
+        self.proj = nn.Linear(channels, d_proj)
         self.stem = QueryStem(d_proj, d_model, n_queries, heads, head_dim)
 
     def forward(self, images: Tensor) -> Tensor:
-        fmap = self.backbone(images)  # (B, 512, h, w)
+        fmap = self.backbone(images)  # (B, C, h, w)
         patches = fmap.flatten(2).transpose(1, 2)
         return self.stem(self.proj(patches))
 
@@ -178,10 +186,9 @@ class EgoBridgeTransformer(nn.Module):
         self.wrist_cameras = config.wrist_cameras()
         self.action_layout = config.resolved_action_layout()
         self.human_dims = config.resolved_human_action_dims()
-        self.ego_stem = VisionStem(config.d_proj, *stem_args, weights_path=weights)
-        self.wrist_stems = nn.ModuleList(
-            VisionStem(config.d_proj, *stem_args, weights_path=weights) for _ in self.wrist_cameras
-        )
+        vision = {"weights_path": weights, "image_encoder": config.image_encoder}
+        self.ego_stem = VisionStem(config.d_proj, *stem_args, **vision)
+        self.wrist_stems = nn.ModuleList(VisionStem(config.d_proj, *stem_args, **vision) for _ in self.wrist_cameras)
         self.robot_proprio = ProprioStem(robot_state.shape[0], config.d_proj, *stem_args) if robot_state else None
         self.human_proprio = ProprioStem(human_state.shape[0], config.d_proj, *stem_args) if human_state else None
         # type embeddings: 0 ego, 1 robot proprio, 2 human proprio, 3.. wrist cameras

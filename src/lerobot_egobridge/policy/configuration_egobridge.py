@@ -82,14 +82,16 @@ class EgoBridgeConfig(PreTrainedConfig):
         chunk_size (k), n_action_steps, d_model (d), d_proj, stem_heads (D_stem), attn_head_dim
         (d_attn), n_stem_queries (L), n_context_tokens (M), trunk_heads (D_trunk), trunk_layers
         (N_trunk), head_heads (D_head), head_layers (N_head), head_dim (d_head), dropout.
+        image_encoder: "resnet" (ResNet-18's conv stages, the paper's) or "small_conv" (a CPU-sized
+            trunk, ``policy.small_conv``); for both backbones.
         pretrained_backbone_weights: a local ResNet-18 state-dict file; None = random init (nothing
             is ever downloaded).
         action_layout: "arms" = per-arm [xyz, euler, gripper] blocks of 7 (robot loss SmoothL1 xyz +
             SmoothL1 gripper + 0.5 MSE euler); "plain" = SmoothL1 on every dim; "auto" = "arms"
             when the action size is a multiple of 7.
     Model (diffusion backbone, appendix "Sim PushT"): LeRobot's own DiffusionModel; z is its global
-        conditioning (image features || state). image_encoder: "resnet" (LeRobot's encoder on
-        ``vision_backbone``) or "small_conv" (a CPU-sized trunk under the same keypoint pool).
+        conditioning (image features || state). image_encoder "resnet" is LeRobot's encoder on
+        ``vision_backbone``, "small_conv" puts the CPU-sized trunk under the same keypoint pool.
         vision_backbone, crop_shape, crop_is_random,
         spatial_softmax_num_keypoints, use_group_norm, down_dims, kernel_size, n_groups,
         diffusion_step_embed_dim, noise_scheduler_type (DDPM or DDIM), num_train_timesteps,
@@ -133,6 +135,7 @@ class EgoBridgeConfig(PreTrainedConfig):
 
     # Backbone.
     backbone: str = "transformer"
+    image_encoder: str = "resnet"
     pretrained_backbone_weights: str | None = None
 
     # Transformer backbone.
@@ -150,8 +153,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     dropout: float = 0.1
     action_layout: str = "auto"
 
-    # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names, but image_encoder).
-    image_encoder: str = "resnet"
+    # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names).
     vision_backbone: str = "resnet18"
     crop_shape: tuple[int, int] | None = None
     crop_is_random: bool = True
@@ -191,8 +193,6 @@ class EgoBridgeConfig(PreTrainedConfig):
         self._check_choice("pairing", PAIRINGS)
         self._check_choice("backbone", BACKBONES)
         self._check_choice("image_encoder", IMAGE_ENCODERS)
-        if self.image_encoder != "resnet" and self.backbone != "diffusion":
-            raise ValueError(f"egobridge: image_encoder={self.image_encoder!r} is a diffusion-backbone option")
         if self.image_encoder == "small_conv" and self.pretrained_backbone_weights:
             raise ValueError("egobridge: pretrained_backbone_weights are ResNet-18 weights; image_encoder=small_conv has none")
         self._check_choice("action_layout", ACTION_LAYOUTS)

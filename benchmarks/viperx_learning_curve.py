@@ -1,0 +1,114 @@
+"""Success rate of Target Only (robot demos alone) against training steps, on the ViperX quadrant task.
+
+Trains once with stock lerobot-train at a preset, saving a checkpoint every ``--every`` steps, then
+evaluates each checkpoint in the robot's seen quadrants 0-2 on the first ``--seeds`` protocol seeds
+(success = ``info["is_success"]`` at any step, 95% Wilson intervals). This is what sizes the quadrant
+study's ``cpu`` scale. Writes ``curve.json``, ``curve.md`` and ``curve.png`` under ``--out``; a rerun
+skips a finished training run and finished evaluations (an interrupted training run must be removed first).
+
+    MUJOCO_GL=osmesa OMP_NUM_THREADS=1 python benchmarks/viperx_learning_curve.py --data outputs/vcurve/robot \\
+        --episodes 60 --out outputs/vcurve/run --steps 3000 --every 1000 --seeds 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+SEEN = (0, 1, 2)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True, help="collect-viperx robot demos to create or reuse")
+    parser.add_argument("--episodes", type=int, default=60, help="robot demos (quadrants 0-2) when --data is created")
+    parser.add_argument("--height", type=int, default=48)
+    parser.add_argument("--width", type=int, default=64)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--preset", default="egobridge_viperx_cpu")
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--every", type=int, default=1000)
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--seeds", type=int, default=30)
+    parser.add_argument("--episode-length", type=int, default=250)
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
+    env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+    args.out.mkdir(parents=True, exist_ok=True)
+    if not args.data.exists():
+        subprocess.run([str(BIN / "lerobot-egobridge"), "collect-viperx", "--task", "quadrants", "--embodiment", "robot",
+                        "--quadrants", ",".join(map(str, SEEN)), "--episodes", str(args.episodes), "--out", str(args.data),
+                        "--repo-id", "local/viperx_robot", "--height", str(args.height), "--width", str(args.width)],
+                       check=True, env=env)  # fmt: skip
+
+    from lerobot_egobridge.presets import preset_path
+
+    run_dir = args.out / "train"
+    timing = args.out / "train_time.json"
+    if not (run_dir / "checkpoints" / f"{args.steps:06d}").is_dir():
+        start = time.time()
+        with (args.out / "train.log").open("w") as log:
+            subprocess.run([str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}",
+                            "--dataset.repo_id=local/viperx_robot", f"--dataset.root={args.data}",
+                            "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
+                            f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}",
+                            f"--output_dir={run_dir}"], check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
+        wall = time.time() - start
+        timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps_per_s": round(args.steps / wall, 3)}))
+
+    from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds, wilson_interval
+    from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
+
+    seeds = protocol_seeds(args.seeds)
+    env_cfg = EgoBridgeViperXEnvConfig(quadrants=list(SEEN), observation_height=args.height,
+                                       observation_width=args.width, episode_length=args.episode_length)  # fmt: skip
+    curve = []
+    for step in range(args.every, args.steps + 1, args.every):
+        report = args.out / f"eval_{step:06d}.json"
+        if not report.is_file():
+            ckpt = run_dir / "checkpoints" / f"{step:06d}" / "pretrained_model"
+            result = evaluate_policy(str(ckpt), env_cfg, seeds)
+            wins = int(sum(result.successes_95))
+            report.write_text(json.dumps({"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
+                                          "success_rate_ci": wilson_interval(wins, len(seeds))}))  # fmt: skip
+        curve.append({"step": step, **json.loads(report.read_text())})
+    result = {"preset": args.preset, "data": str(args.data), "batch_size": args.batch_size, "seeds": args.seeds,
+              "quadrants": list(SEEN), "training": json.loads(timing.read_text()) if timing.is_file() else {},
+              "curve": curve}  # fmt: skip
+    (args.out / "curve.json").write_text(json.dumps(result, indent=1))
+    lines = [f"Target Only, preset `{args.preset}`, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
+             "seeds (SR: 95% Wilson)", "", "| step | SR | successes / n |", "|---|---|---|"]  # fmt: skip
+    for row in curve:
+        lo, hi = row["success_rate_ci"]
+        lines.append(f"| {row['step']} | {100 * row['success_rate']:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}] | "
+                     f"{row['successes']} / {row['n']} |")  # fmt: skip
+    (args.out / "curve.md").write_text("\n".join(lines) + "\n")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    steps = [r["step"] for r in curve]
+    rate = [r["success_rate"] for r in curve]
+    err = [[p - r["success_rate_ci"][0] for p, r in zip(rate, curve)], [r["success_rate_ci"][1] - p for p, r in zip(rate, curve)]]
+    ax.errorbar(steps, rate, yerr=err, marker="o", capsize=3, label="Target Only, seen quadrants 0-2")
+    ax.axhline(0.5, color="black", ls="--", lw=0.8, label="issue 10's bar (50%)")
+    ax.set_xlabel("training step")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out / "curve.png", dpi=120)
+    print((args.out / "curve.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -37,6 +37,8 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--seeds", type=int, default=30)
     parser.add_argument("--episode-length", type=int, default=250)
+    parser.add_argument("--train-arg", action="append", default=[],
+                        help="an extra lerobot-train argument, e.g. --train-arg=--policy.chunk_size=16 (repeatable)")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "osmesa")
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
@@ -58,7 +60,7 @@ def main() -> None:
                             "--dataset.repo_id=local/viperx_robot", f"--dataset.root={args.data}",
                             "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
                             f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}",
-                            f"--output_dir={run_dir}"], check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
+                            f"--output_dir={run_dir}", *args.train_arg], check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
         wall = time.time() - start
         timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps_per_s": round(args.steps / wall, 3)}))
 
@@ -78,11 +80,11 @@ def main() -> None:
             report.write_text(json.dumps({"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
                                           "success_rate_ci": wilson_interval(wins, len(seeds))}))  # fmt: skip
         curve.append({"step": step, **json.loads(report.read_text())})
-    result = {"preset": args.preset, "data": str(args.data), "batch_size": args.batch_size, "seeds": args.seeds,
+    result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data), "batch_size": args.batch_size, "seeds": args.seeds,
               "quadrants": list(SEEN), "training": json.loads(timing.read_text()) if timing.is_file() else {},
               "curve": curve}  # fmt: skip
     (args.out / "curve.json").write_text(json.dumps(result, indent=1))
-    lines = [f"Target Only, preset `{args.preset}`, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
+    lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
              "seeds (SR: 95% Wilson)", "", "| step | SR | successes / n |", "|---|---|---|"]  # fmt: skip
     for row in curve:
         lo, hi = row["success_rate_ci"]

@@ -6,7 +6,7 @@
    human demos (floating hands, ego camera only) of all four quadrants, from the scripted experts.
    The human demos move at their own pace (1.3-2x faster, with pauses and wandering hover points,
    ``viperx.experts.HumanStyle``) from seeds disjoint from the robot's, so DTW has a timing gap to bridge.
-2. ``lerobot-train`` four times with one config (``configs/policy/egobridge_tiny.json``):
+2. ``lerobot-train`` four times with one config (the scale's preset, ``configs/policy/<preset>.json``):
    EgoBridge (``--policy.alignment=joint_ot`` + human data), Co-train (``none`` + human data),
    Target-only (``none``, no ``--policy.human_repo_id``) and the paper's MSE-pairing ablation
    (EgoBridge with ``--policy.pairing=mse``).
@@ -17,13 +17,16 @@
 4. ``results.json``, ``results.md`` (table, the paper's real-robot drawer numbers beside ours,
    the scale used) and ``results.png`` (bar plot).
 
-Every step is skipped when its output already exists, so an interrupted study resumes.
+Every step is skipped when its output already exists, so an interrupted study resumes; ``--jobs 2``
+runs two one-thread workers that share the cells (``cotrain.study_folder``).
 
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset,
-2 training steps, 1 short evaluation episode), not a result; ``cpu`` evaluates 50 episodes per
-cell (enough to tell 33% from 0%), but its demos and steps (18 robot demos, 300 steps) are those
-of the earlier 25-minute run that learnt nothing (docs/benchmarks.md) and have not yet been sized
-by a learning curve, so expect success rates near zero from it.
+2 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per
+cell (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame
+cache, the paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not
+been run end to end: Target Only's learning curve at these sizes is 0/30 in the seen quadrants at
+2000 and 4000 steps, and a co-trained step costs about 1 s on one thread beside a second job, so
+the four trainings alone exceed 2 hours on 2 cores (docs/benchmarks.md, "ViperX learning curve").
 """
 
 from __future__ import annotations

@@ -4,7 +4,8 @@ Trains once with stock lerobot-train at a preset, saving a checkpoint every ``--
 evaluates each checkpoint in the robot's seen quadrants 0-2 on the first ``--seeds`` protocol seeds
 (success = ``info["is_success"]`` at any step, 95% Wilson intervals). This is what sizes the quadrant
 study's ``cpu`` scale. Writes ``curve.json``, ``curve.md`` and ``curve.png`` under ``--out``; a rerun
-skips a finished training run and finished evaluations (an interrupted training run must be removed first).
+skips a finished training run and finished evaluations, trains an interrupted run anew, and refuses a folder
+made with other arguments (``settings.json``).
 
     MUJOCO_GL=osmesa OMP_NUM_THREADS=1 python benchmarks/viperx_learning_curve.py --data outputs/vcurve/robot \\
         --episodes 60 --out outputs/vcurve/run --steps 3000 --every 1000 --seeds 30
@@ -17,7 +18,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
@@ -49,20 +49,22 @@ def main() -> None:
                         "--repo-id", "local/viperx_robot", "--height", str(args.height), "--width", str(args.width)],
                        check=True, env=env)  # fmt: skip
 
+    from lerobot_egobridge.cotrain.study_folder import pin_settings, train_once
+    from lerobot_egobridge.datasets.atomic import write_json
+    from lerobot_egobridge.errors import EgoBridgeError
     from lerobot_egobridge.presets import preset_path
 
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "episodes")}
     run_dir = args.out / "train"
-    timing = args.out / "train_time.json"
-    if not (run_dir / "checkpoints" / f"{args.steps:06d}").is_dir():
-        start = time.time()
-        with (args.out / "train.log").open("w") as log:
-            subprocess.run([str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}",
-                            "--dataset.repo_id=local/viperx_robot", f"--dataset.root={args.data}",
-                            "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
-                            f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}",
-                            f"--output_dir={run_dir}", *args.train_arg], check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
-        wall = time.time() - start
-        timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps_per_s": round(args.steps / wall, 3)}))
+    cmd = [str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}", "--dataset.repo_id=local/viperx_robot",
+           f"--dataset.root={args.data}", "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
+           f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}", f"--output_dir={run_dir}",
+           *args.train_arg]  # fmt: skip
+    try:
+        pin_settings(args.out, {k: str(v) if isinstance(v, Path) else v for k, v in settings.items()})
+        train_once(cmd, run_dir, args.out / "train.log", args.out / "train_time.json", [], args.steps)
+    except EgoBridgeError as err:
+        sys.exit(str(err))
 
     from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds, wilson_interval
     from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
@@ -77,13 +79,14 @@ def main() -> None:
             ckpt = run_dir / "checkpoints" / f"{step:06d}" / "pretrained_model"
             result = evaluate_policy(str(ckpt), env_cfg, seeds)
             wins = int(sum(result.successes_95))
-            report.write_text(json.dumps({"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
-                                          "success_rate_ci": wilson_interval(wins, len(seeds))}))  # fmt: skip
+            write_json(report, {"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
+                                "success_rate_ci": wilson_interval(wins, len(seeds))})  # fmt: skip
         curve.append({"step": step, **json.loads(report.read_text())})
-    result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data), "batch_size": args.batch_size, "seeds": args.seeds,
-              "quadrants": list(SEEN), "training": json.loads(timing.read_text()) if timing.is_file() else {},
+    result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data), "batch_size": args.batch_size,
+              "seeds": args.seeds, "quadrants": list(SEEN),
+              "training": json.loads((args.out / "train_time.json").read_text()),
               "curve": curve}  # fmt: skip
-    (args.out / "curve.json").write_text(json.dumps(result, indent=1))
+    write_json(args.out / "curve.json", result)
     lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
              "seeds (SR: 95% Wilson)", "", "| step | SR | successes / n |", "|---|---|---|"]  # fmt: skip
     for row in curve:

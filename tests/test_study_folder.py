@@ -6,10 +6,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 
 import pytest
 
-from lerobot_egobridge.cotrain.study_folder import lock_folder, train_once, work_cells
+from lerobot_egobridge.cotrain.study_folder import lock_folder, run_workers, train_once, work_cells
 from lerobot_egobridge.errors import EgoBridgeError
 
 
@@ -35,6 +36,32 @@ def test_workers_take_each_ready_cell_once(tmp_path):
     done.clear()
     work_cells(tmp_path, cells, lambda cell: True, done.append)  # a second worker finds nothing left
     assert done == []
+
+
+def test_a_cell_waits_until_its_checkpoint_exists(tmp_path):
+    (tmp_path / "claims").mkdir()
+    done = []
+
+    def do(cell: tuple) -> None:
+        done.append(cell)
+        if cell[0] == "train":
+            (tmp_path / "ckpt").mkdir()
+
+    cells = [("eval", "A", "x"), ("train", "A", "")]  # the evaluation comes first but is not ready
+    work_cells(tmp_path, cells, lambda cell: cell[0] == "train" or (tmp_path / "ckpt").is_dir(), do)
+    assert done == [("train", "A", ""), ("eval", "A", "x")]
+
+
+def test_the_first_failing_worker_stops_the_others(tmp_path):
+    lock = lock_folder(tmp_path)
+    # the first worker to claim "first" fails; the other would sleep a minute
+    worker = ("import sys, time; from pathlib import Path; p = Path(sys.argv[1]) / 'claims' / 'first'\n"
+              "try: p.open('x').close()\nexcept FileExistsError: time.sleep(60)\nelse: time.sleep(1); sys.exit(3)")  # fmt: skip
+    start = time.time()
+    with pytest.raises(EgoBridgeError, match=r"a study worker failed \(exit 3\)"):
+        run_workers([sys.executable, "-c", worker, str(tmp_path)], 2, tmp_path, lock)
+    assert time.time() - start < 30  # the sleeper was stopped, not waited for
+    lock.close()
 
 
 def fake_train(run_dir, make_checkpoint: bool = True) -> list[str]:

@@ -35,7 +35,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.cotrain.study_folder import lock_folder, pin_settings, run_workers, train_once, work_cells
+from lerobot_egobridge.cotrain import study_folder
 from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 
@@ -86,8 +86,7 @@ def run(cmd: list[str], log: Path) -> None:
     """Run one step of the study; its output goes to a log file, a failure stops the study."""
     print("$", " ".join(cmd), flush=True)
     with log.open("w") as f:
-        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"},
-                              cwd=REPO).returncode
+        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"}).returncode
     if code != 0:
         sys.exit(f"study step failed (exit {code}); see {log}")
 
@@ -121,14 +120,15 @@ def train(out: Path, data: Path, scale: Scale, method: str, seed: int) -> Path:
     if with_human:
         cmd += ["--policy.human_repo_id=local/pusht_human", f"--policy.human_root={data / 'human'}"]
     stale = list((out / "eval").glob(f"{run_dir.name}__*.json"))  # evaluations of a checkpoint to be replaced
-    return train_once(cmd, run_dir, out / f"train_{run_dir.name}.log", out / f"train_{run_dir.name}.time.json",
-                      stale, scale.steps)
+    log, timing = out / f"train_{run_dir.name}.log", out / f"train_{run_dir.name}.time.json"
+    return study_folder.train_once(cmd, run_dir, log, timing, stale, scale.steps)
 
 
 def training_time(out: Path, method: str) -> dict:
     """Wall time and steps/s of the training run (start-up and checkpointing included)."""
     timing = out / f"train_{method.lower().replace(' ', '_')}.time.json"
-    return json.loads(timing.read_text()) if timing.is_file() else {}
+    times = json.loads(timing.read_text()) if timing.is_file() else {}
+    return {k: times[k] for k in ("train_wall_s", "steps", "steps_per_s") if k in times}  # not the command
 
 
 def hold_still(out: Path, scale: Scale, setting: str) -> dict:
@@ -174,7 +174,7 @@ def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> 
         else:
             evaluate(out, checkpoint(out, method), scale, method, setting)
 
-    work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
+    study_folder.work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
 
 
 def _summary(report: dict) -> dict:
@@ -272,19 +272,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def study(args: argparse.Namespace) -> int:
+    study_folder.exit_on_signals()
     scale = SCALES[args.scale]
-    out = args.out / args.scale
+    out = (args.out / args.scale).resolve()  # collection, training and evaluation agree on it
     out.mkdir(parents=True, exist_ok=True)
-    pin_settings(out, {**asdict(scale), "seed": args.seed, "preset_sha256": preset_digest(scale.preset)})
-    lock = None if args.worker else lock_folder(out)  # workers run under their parent's lock
+    study_folder.pin_settings(out, {**asdict(scale), "seed": args.seed, "preset_sha256": preset_digest(scale.preset)})
+    lock = None if args.worker else study_folder.lock_folder(out)  # workers run under their parent's lock
     start = time.time()
     data = collect(out, scale, args.workers)
     if args.worker:
         work(out, data, scale, args.methods, args.seed)
         return 0
     if args.jobs > 1:
-        run_workers([sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed",
-                     str(args.seed), "--methods", ",".join(args.methods), "--worker"], args.jobs, out, lock)
+        worker = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
+                  "--methods", ",".join(args.methods), "--worker"]  # fmt: skip
+        study_folder.run_workers(worker, args.jobs, out, lock)
     results: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}
     for method in args.methods:

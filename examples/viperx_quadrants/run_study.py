@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from lerobot_egobridge.cotrain.runs import parse_step_logs
-from lerobot_egobridge.cotrain.study_folder import lock_folder, pin_settings, run_workers, train_once, work_cells
+from lerobot_egobridge.cotrain import study_folder
 from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
@@ -131,7 +131,7 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
         procs = []
         for cmd, log in batch:
             print("$", " ".join(cmd), flush=True)
-            procs.append((subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, cwd=REPO), log))
+            procs.append((subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT), log))
         for proc, log in procs:
             if proc.wait() != 0:
                 sys.exit(f"study step failed (exit {proc.returncode}); see {log}")
@@ -160,8 +160,8 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
     if with_human:
         cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]
     stale = list((out / "eval").glob(f"{slug(method)}__*.json"))  # results of a checkpoint about to be replaced
-    return train_once(cmd, run_dir, out / f"train_{slug(method)}.log", out / "train" / f"{slug(method)}.time.json",
-                      stale, scale.steps)
+    log, timing = out / f"train_{slug(method)}.log", out / "train" / f"{slug(method)}.time.json"
+    return study_folder.train_once(cmd, run_dir, log, timing, stale, scale.steps)
 
 
 def training(out: Path, method: str) -> dict:
@@ -322,7 +322,7 @@ def work(out: Path, data: dict[str, Path], scale: Scale, seed: int) -> None:
         else:
             action_error(out, checkpoint(out, method), data, method, setting)
 
-    work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
+    study_folder.work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -355,21 +355,23 @@ def study(args: argparse.Namespace) -> int:
     from lerobot_egobridge.viperx.experts import HumanStyle  # imports mujoco, so after MUJOCO_GL
 
     torch.set_num_threads(args.threads)
+    study_folder.exit_on_signals()
     scale = SCALES[args.scale]
-    out = args.out / args.scale
+    out = (args.out / args.scale).resolve()  # collection, training and evaluation agree on it
     out.mkdir(parents=True, exist_ok=True)
-    pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
-                       "human_seed_offset": HUMAN_SEED_OFFSET, "human_style": asdict(HumanStyle()),
-                       "preset_sha256": hashlib.sha256(preset_file(scale).read_bytes()).hexdigest()[:16]})  # fmt: skip
-    lock = None if args.worker else lock_folder(out)  # workers run under their parent's lock
+    study_folder.pin_settings(out, {**asdict(scale), "seed": args.seed, "data_seed": args.data_seed,
+                                    "human_seed_offset": HUMAN_SEED_OFFSET, "human_style": asdict(HumanStyle()),
+                                    "preset_sha256": hashlib.sha256(preset_file(scale).read_bytes()).hexdigest()[:16]})  # fmt: skip
+    lock = None if args.worker else study_folder.lock_folder(out)  # workers run under their parent's lock
     start = time.time()
     data = collect(out, scale, args.workers, args.data_seed)
     if args.worker:
         work(out, data, scale, args.seed)
         return 0
     if args.jobs > 1:
-        run_workers([sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed",
-                     str(args.seed), "--data-seed", str(args.data_seed), "--worker"], args.jobs, out, lock)  # fmt: skip
+        worker = [sys.executable, __file__, "--scale", args.scale, "--out", str(args.out), "--seed", str(args.seed),
+                  "--data-seed", str(args.data_seed), "--worker"]  # fmt: skip
+        study_folder.run_workers(worker, args.jobs, out, lock)
     results: dict[str, dict] = {}
     errors: dict[str, dict] = {}
     ckpts: dict[str, Path] = {}

@@ -42,6 +42,13 @@ def pin_settings(out: Path, settings: dict) -> None:
                              "pass another --out or remove the folder")  # fmt: skip
 
 
+def exit_on_signals() -> None:
+    """SIGTERM / SIGHUP become ``sys.exit(143)``: ``subprocess.run`` unwinds and kills its lerobot-train, and
+    ``run_workers`` stops its workers, so no training is left writing into a folder a rerun will reuse."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: sys.exit(143))
+
+
 def lock_folder(out: Path) -> TextIO:
     """One study run per folder at a time: two would train the same cells into the same run folders.
     The returned file holds the lock for as long as it (or a worker that inherited it) stays open."""
@@ -55,13 +62,11 @@ def lock_folder(out: Path) -> TextIO:
 
 def run_workers(cmd: list[str], jobs: int, out: Path, lock: TextIO) -> None:
     """Start ``jobs`` copies of ``cmd`` (one thread each) on the same study folder; the first failure, or a
-    signal to this process, stops them all. They inherit the folder's lock: a rerun is refused until the
+    signal to this process (see ``exit_on_signals``), stops them all. They inherit the folder's lock: a rerun is refused until the
     last of them ends."""
     shutil.rmtree(out / "claims", ignore_errors=True)
     (out / "claims").mkdir()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: sys.exit(143))
     workers = [subprocess.Popen(cmd, env=env, pass_fds=(lock.fileno(),)) for _ in range(jobs)]
     try:
         while None in (codes := [w.poll() for w in workers]) and not any(codes):
@@ -80,7 +85,6 @@ def work_cells(out: Path, cells: Sequence[tuple[Hashable, ...]], ready: Callable
                do: Callable[[tuple], None]) -> None:  # fmt: skip
     """One worker's loop: take the first pending cell that is ``ready`` (its checkpoint exists), claim it
     with a file under ``out/claims`` (so no two workers take it), ``do`` it; until no cell is left."""
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # unwinds subprocess.run, which kills its child
     pending = list(cells)
     while pending:
         available = [cell for cell in pending if ready(cell)]
@@ -112,7 +116,8 @@ def train_once(cmd: list[str], run_dir: Path, log: Path, timing: Path, stale: Se
     print("$", " ".join(cmd), flush=True)
     start = time.time()
     with log.open("w") as f:
-        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"}).returncode
+        env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+        code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=env).returncode
     wall = time.time() - start
     if code != 0:
         raise EgoBridgeError(f"{run_dir}: lerobot-train failed (exit {code}); see {log}")

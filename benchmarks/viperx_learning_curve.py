@@ -24,6 +24,61 @@ BIN = Path(sys.executable).parent
 SEEN = (0, 1, 2)
 
 
+def watch(ckpt: Path, env_cfg, n: int, report: Path) -> dict:
+    """Roll a checkpoint out on the first ``n`` protocol seeds, one episode at a time, and count what the arms
+    did: which gripper closed, whether the cube left the table, and whether only the arm on the target
+    quadrant's side closed (the expert picks with the left arm for quadrants 0 and 2, the right for 1 and 3)."""
+    if report.is_file():
+        return json.loads(report.read_text())
+    import numpy as np
+    import torch
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_egobridge.datasets.atomic import write_json
+    from lerobot_egobridge.evaluation import load_checkpoint, protocol_seeds
+
+    policy, policy_cfg, pre, post = load_checkpoint(str(ckpt), env_cfg=env_cfg)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
+    vec = env_cfg.create_envs(n_envs=1, use_async_envs=False)[env_cfg.type][0]
+    episodes = []
+    try:
+        for seed in protocol_seeds(n):
+            obs, _ = vec.reset(seed=[seed])
+            policy.reset()
+            env = vec.envs[0].unwrapped
+            quadrant, rest_z = env.episode.quadrant, float(env.data.qpos[env._cube_qpos + 2])
+            grippers, lift = [], 0.0
+            for _ in range(env_cfg.episode_length):
+                batch = preprocess_observation(obs)
+                batch["task"] = list(vec.call("task_description"))
+                with torch.inference_mode():
+                    action = env_post({"action": post(policy.select_action(pre(env_pre(batch))))})["action"]
+                action = action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
+                grippers.append(action[0, [6, 13]])  # per arm [xyz, roll, pitch, yaw, gripper], left first
+                obs, _, terminated, truncated, _ = vec.step(action)
+                lift = max(lift, float(env.data.qpos[env._cube_qpos + 2]) - rest_z)
+                if terminated[0] or truncated[0]:
+                    break
+            closed = (np.array(grippers) < 0.5).any(axis=0)
+            episodes.append({"seed": seed, "quadrant": quadrant, "left_closed": bool(closed[0]),
+                             "right_closed": bool(closed[1]), "max_lift_cm": round(100 * lift, 1)})  # fmt: skip
+    finally:
+        vec.close()
+    side = {0: ("left", "right"), 2: ("left", "right"), 1: ("right", "left"), 3: ("right", "left")}
+    summary = {
+        "n": len(episodes),
+        "left_closed": sum(e["left_closed"] for e in episodes),
+        "right_closed": sum(e["right_closed"] for e in episodes),
+        "lifted": sum(e["max_lift_cm"] > 2 for e in episodes),
+        "side_arm_only": sum(e[f"{side[e['quadrant']][0]}_closed"] and not e[f"{side[e['quadrant']][1]}_closed"]
+                             for e in episodes),
+        "episodes": episodes,
+    }
+    write_json(report, summary)
+    return summary
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, required=True, help="collect-viperx robot demos to create or reuse")
@@ -37,6 +92,8 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--seeds", type=int, default=30)
     parser.add_argument("--episode-length", type=int, default=250)
+    parser.add_argument("--watch", type=int, default=0,
+                        help="also roll out this many episodes per checkpoint and record what the arms did (watch_*.json)")
     parser.add_argument("--train-arg", action="append", default=[],
                         help="an extra lerobot-train argument, e.g. --train-arg=--policy.chunk_size=16 (repeatable)")
     args = parser.parse_args()
@@ -54,7 +111,7 @@ def main() -> None:
     from lerobot_egobridge.errors import EgoBridgeError
     from lerobot_egobridge.presets import preset_path
 
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "episodes")}
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "episodes", "watch")}
     run_dir = args.out / "train"
     cmd = [str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}", "--dataset.repo_id=local/viperx_robot",
            f"--dataset.root={args.data}", "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
@@ -81,18 +138,33 @@ def main() -> None:
             wins = int(sum(result.successes_95))
             write_json(report, {"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
                                 "success_rate_ci": wilson_interval(wins, len(seeds))})  # fmt: skip
-        curve.append({"step": step, **json.loads(report.read_text())})
+        row = {"step": step, **json.loads(report.read_text())}
+        if args.watch:
+            row["watch"] = watch(run_dir / "checkpoints" / f"{step:06d}" / "pretrained_model", env_cfg, args.watch,
+                                 args.out / f"watch_{step:06d}.json")  # fmt: skip
+        curve.append(row)
     result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data), "batch_size": args.batch_size,
               "seeds": args.seeds, "quadrants": list(SEEN),
               "training": json.loads((args.out / "train_time.json").read_text()),
               "curve": curve}  # fmt: skip
     write_json(args.out / "curve.json", result)
+    if args.watch:
+        lines_w = ["", f"What the arms did ({args.watch} episodes per checkpoint): episodes where each gripper closed "
+                   "(command < 0.5), where the cube was lifted > 2 cm, and where only the arm on the target quadrant's "
+                   "side closed", "", "| step | left closed | right closed | cube lifted | only the side's arm closed |",
+                   "|---|---|---|---|---|"]  # fmt: skip
+        for row in curve:
+            w = row["watch"]
+            lines_w.append(f"| {row['step']} | {w['left_closed']} | {w['right_closed']} | {w['lifted']} | "
+                           f"{w['side_arm_only']} |")
     lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
              "seeds (SR: 95% Wilson)", "", "| step | SR | successes / n |", "|---|---|---|"]  # fmt: skip
     for row in curve:
         lo, hi = row["success_rate_ci"]
         lines.append(f"| {row['step']} | {100 * row['success_rate']:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}] | "
                      f"{row['successes']} / {row['n']} |")  # fmt: skip
+    if args.watch:
+        lines += lines_w
     (args.out / "curve.md").write_text("\n".join(lines) + "\n")
 
     import matplotlib

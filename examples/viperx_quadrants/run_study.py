@@ -25,7 +25,7 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 cell (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame
 cache, the paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not
 been run end to end: Target Only's learning curve at these sizes is 0/30 in the seen quadrants at
-2000 and 4000 steps, and a co-trained step costs about 1 s on one thread beside a second job, so
+2000 and 4000 steps and at best 1/30 in a 12000-step run, and a co-trained step costs about 1 s on one thread beside a second job, so
 the four trainings alone exceed 2 hours on 2 cores (docs/benchmarks.md, "ViperX learning curve").
 """
 

@@ -25,8 +25,9 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 cell (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame
 cache, the paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not
 been run end to end: Target Only's learning curve at these sizes is 0/30 in the seen quadrants at
-2000 and 4000 steps and at best 1/30 in a 12000-step run, and a co-trained step costs about 1 s on one thread beside a second job, so
-the four trainings alone exceed 2 hours on 2 cores (docs/benchmarks.md, "ViperX learning curve").
+2000 and 4000 steps and at best 1/30 in a 12000-step run, and a co-trained step costs about 1 s on
+one thread beside a second job, so the four trainings alone exceed 2 hours on 2 cores
+(docs/benchmarks.md, "ViperX learning curve").
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_egobridge.cotrain.runs import parse_step_logs
 from lerobot_egobridge.cotrain import study_folder
+from lerobot_egobridge.cotrain.runs import parse_step_logs
 from lerobot_egobridge.datasets.atomic import write_json
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
@@ -71,8 +72,8 @@ class Scale:
 
 
 SCALES = {
-    "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1, episode_length=8,
-                   probe_episodes=1),
+    "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1,
+                   episode_length=8, probe_episodes=1),
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps, 4000 steps
     "cpu": Scale("egobridge_viperx_cpu", 60, 80, 48, 64, steps=4000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),

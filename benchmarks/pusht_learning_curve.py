@@ -82,24 +82,12 @@ def main() -> None:
                      f"{100 * row['success_rate']:.0f}% [{100 * slo:.0f}, {100 * shi:.0f}] |")  # fmt: skip
     (args.out / "curve.md").write_text("\n".join(lines) + "\n")
 
-    import matplotlib
+    from curve_plot import plot_curve  # benchmarks/ is on sys.path when a script of it runs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    steps = [r["step"] for r in curve]
-    mean = [r["mean_reward"] for r in curve]
-    err = [[m - r["mean_reward_ci"][0] for m, r in zip(mean, curve)], [r["mean_reward_ci"][1] - m for m, r in zip(mean, curve)]]
-    ax.errorbar(steps, mean, yerr=err, marker="o", capsize=3, label="Target Only")
-    ax.axhline(still["mean_reward"], color="gray", ls=":", label="hold still")
-    ax.axhline(0.5555, color="black", ls="--", lw=0.8, label="paper Target Only (130k steps)")
-    ax.set_xlabel("training step")
-    ax.set_ylabel("Mean Reward (in-distribution)")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(args.out / "curve.png", dpi=120)
+    plot_curve(curve, "mean_reward", "Target Only", "Mean Reward (in-distribution)",
+               [(still["mean_reward"], "hold still", {"color": "gray", "ls": ":"}),
+                (0.5555, "paper Target Only (130k steps)", {"color": "black", "ls": "--", "lw": 0.8})],
+               args.out / "curve.png")  # fmt: skip
     print((args.out / "curve.md").read_text())
 
 

@@ -167,23 +167,10 @@ def main() -> None:
         lines += lines_w
     (args.out / "curve.md").write_text("\n".join(lines) + "\n")
 
-    import matplotlib
+    from curve_plot import plot_curve  # benchmarks/ is on sys.path when a script of it runs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    steps = [r["step"] for r in curve]
-    rate = [r["success_rate"] for r in curve]
-    err = [[p - r["success_rate_ci"][0] for p, r in zip(rate, curve)], [r["success_rate_ci"][1] - p for p, r in zip(rate, curve)]]
-    ax.errorbar(steps, rate, yerr=err, marker="o", capsize=3, label="Target Only, seen quadrants 0-2")
-    ax.axhline(0.5, color="black", ls="--", lw=0.8, label="issue 10's bar (50%)")
-    ax.set_xlabel("training step")
-    ax.set_ylabel("success rate")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(args.out / "curve.png", dpi=120)
+    plot_curve(curve, "success_rate", "Target Only, seen quadrants 0-2", "success rate",
+               [(0.5, "issue 10's bar (50%)", {"color": "black", "ls": "--", "lw": 0.8})], args.out / "curve.png")
     print((args.out / "curve.md").read_text())
 
 

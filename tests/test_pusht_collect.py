@@ -34,6 +34,7 @@ def test_collect_writes_a_dataset_whose_actions_replay_to_success(run, tmp_path)
     assert ds.features["observation.image"]["shape"] == (96, 96, 3)
     assert ds.features["observation.image"]["names"] == ["height", "width", "channels"]
     assert ds.features["observation.image"]["info"]["video.codec"] == "h264"
+    assert ds.features["observation.image"]["info"]["video.pix_fmt"] == "yuv444p"
     assert ds.features["observation.state"]["shape"] == (2,) and ds.features["action"]["shape"] == (2,)
     assert list(ds.meta.tasks.index) == ["triangle/purple/mirrored"]
 
@@ -46,7 +47,7 @@ def test_collect_writes_a_dataset_whose_actions_replay_to_success(run, tmp_path)
         frame = ds[i]
         np.testing.assert_allclose(frame["observation.state"].numpy(), obs["agent_pos"], rtol=1e-6)
         decoded = frame["observation.image"].permute(1, 2, 0).numpy()
-        assert np.abs(decoded - obs["pixels"] / 255.0).mean() < 0.03  # h264 is lossy
+        assert np.abs(decoded - obs["pixels"] / 255.0).mean() < 0.005  # near-lossless: what eval renders
         assert not terminated
         obs, _, terminated, _, info = env.step(frame["action"].numpy().astype(np.float64))
     assert terminated and info["is_success"]

@@ -59,6 +59,17 @@ def test_collect_robot_dataset(tmp_path: Path) -> None:
     frame = ds[10]
     assert frame["observation.images.ego"].shape == (3, 24, 32)
     assert float(frame["observation.images.ego"].std()) > 0.02
+    # The stored frames are what the env renders, as a policy sees it in lerobot-eval: a lossy
+    # codec's artefacts (crf 30, 4:2:0) would be a training-only input the policy can learn to need.
+    from lerobot_egobridge.evaluation import DEMO_SEED
+
+    obs, _ = ViperXEnv(quadrants=(1,), observation_height=24, observation_width=32).reset(
+        seed=DEMO_SEED, options={"quadrant": 1}
+    )
+    for cam in ("ego", "wrist_left", "wrist_right"):
+        assert feats[f"observation.images.{cam}"]["info"]["video.pix_fmt"] == "yuv444p"
+        stored = ds[0][f"observation.images.{cam}"].permute(1, 2, 0).numpy()
+        assert np.abs(stored - obs["pixels"][cam] / 255.0).mean() < 0.005, cam
 
 
 @needs_gl

@@ -6,6 +6,13 @@ converter must never do.
 
 ``lossless=True`` stores cameras as PNG images instead of video: the per-worker part datasets
 that the main process re-reads and encodes once (see parts.py), and image datasets for tests.
+
+``rendered=True`` is for simulated demos (collect-pusht, collect-viperx): the policy trained on them
+is evaluated on the simulator's clean renders, so their video must not carry artefacts the renders
+lack. LeRobot's default (4:2:0 chroma, crf 30) costs a 48x64 ViperX ego frame a mean 0.036 of its
+[0, 1] range and blurs the green target pad into its neighbours; a policy trained on such frames
+read the pad offline and ignored it in closed loop. 4:4:4 at crf 0 stays within 0.008 of the render
+(colour-space rounding only) for ~7x the bytes, small at sim frame sizes.
 """
 
 from __future__ import annotations
@@ -17,11 +24,19 @@ from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 CONVERSION_RECORD = "meta/egobridge_conversion.json"
+RENDERED_VIDEO = {"pix_fmt": "yuv444p", "crf": 0}
+"""Encoder options for simulated demos, over h264's defaults (yuv420p, crf 30) for recordings."""
 """Where converters record their options and per-recording summaries inside the dataset."""
 
 
 def create_dataset(
-    repo_id: str, fps: int, features: dict, root: Path, robot_type: str | None = None, lossless: bool = False
+    repo_id: str,
+    fps: int,
+    features: dict,
+    root: Path,
+    robot_type: str | None = None,
+    lossless: bool = False,
+    rendered: bool = False,
 ) -> LeRobotDataset:
     if lossless:
         features = {k: {**v, "dtype": "image"} if v["dtype"] == "video" else v for k, v in features.items()}
@@ -32,7 +47,7 @@ def create_dataset(
         root=root,
         robot_type=robot_type,
         use_videos=not lossless,
-        rgb_encoder=None if lossless else RGBEncoderConfig(vcodec="h264"),
+        rgb_encoder=None if lossless else RGBEncoderConfig(vcodec="h264", **(RENDERED_VIDEO if rendered else {})),
         image_writer_threads=4,
     )
 

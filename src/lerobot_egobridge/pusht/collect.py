@@ -150,7 +150,7 @@ class RolloutPool:
 
 def write_into(root: Path, repo_id: str, parts: list[tuple[Variant, int]], seed: int, pool: RolloutPool) -> None:
     """Write one LeRobotDataset at ``root`` holding ``parts`` (variant, episodes) in order."""
-    dataset = create_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher)
+    dataset = create_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher, rendered=True)
     next_seed = seed
     for variant, episodes in parts:
         next_seed += _collect_into(dataset, variant, episodes, next_seed, pool)

@@ -69,9 +69,7 @@ def collect(
     tried = kept = 0
     try:
         with atomic_dir(out, overwrite=overwrite) as work:
-            dataset = create_dataset(
-                repo_id, FPS, features, work / "result", f"viperx_{embodiment}"
-            )
+            dataset = create_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True)
             bar = tqdm(total=episodes, desc=f"{task}/{embodiment} demos", unit="ep")
             while kept < episodes:
                 if tried >= ATTEMPTS_PER_EPISODE * episodes:

@@ -3,6 +3,10 @@
 Robot keys are normalised with the robot dataset's stats and ``observation.human.*`` keys with
 the human dataset's own stats (paper: z-score per embodiment). Both live in the saved
 pipeline, so a checkpoint carries them and ``lerobot-eval`` needs nothing extra.
+
+A state dimension the demos barely move gets its std raised to ``state_std_floor`` times its
+feature's largest std: a scripted ViperX expert holds each wrist joint within 1e-3 rad (std 1e-4),
+so the 0.2 rad a policy's own orientation errors give it in closed loop arrived as z = 2000.
 """
 
 from __future__ import annotations
@@ -21,8 +25,10 @@ from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, hu
 def make_egobridge_pre_post_processors(
     config: EgoBridgeConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> tuple[Any, Any]:
-    steps = make_default_policy_processor_steps(config, dataset_stats)
     human_obs = {k: ft for k, ft in config.human_features.items() if ft.type is not FeatureType.ACTION}
+    if dataset_stats is not None and config.state_std_floor > 0:
+        dataset_stats = floor_state_std(dataset_stats, {**config.input_features, **human_obs}, config.state_std_floor)
+    steps = make_default_policy_processor_steps(config, dataset_stats)
     normalize = NormalizerProcessorStep(
         features={**config.input_features, **config.output_features, **human_obs},
         norm_map=config.normalization_mapping,
@@ -45,3 +51,15 @@ def make_egobridge_pre_post_processors(
             )
         )
     return make_policy_processor_pipelines(input_steps=input_steps, output_steps=[steps.unnormalize, steps.to_cpu])
+
+
+def floor_state_std(
+    stats: dict[str, dict[str, Any]], features: dict[str, PolicyFeature], ratio: float
+) -> dict[str, dict[str, Any]]:
+    """``stats`` with each STATE feature's per-dimension std raised to at least ``ratio`` x its largest."""
+    out = dict(stats)
+    for key, feature in features.items():
+        if feature.type is FeatureType.STATE and "std" in stats.get(key, {}):
+            std = torch.as_tensor(stats[key]["std"], dtype=torch.float32)
+            out[key] = {**stats[key], "std": std.clamp(min=ratio * float(std.max()))}
+    return out

@@ -1,13 +1,15 @@
-"""Where a Push-T co-training step's time goes, at the cpu and paper presets side by side.
+"""Where a co-training step's time goes, per rig, at its cpu and paper presets side by side.
 
 Per part, each timed alone, median of ``--repeats`` after a warm-up, B robot + B human samples:
-data (the co-training dataset's items, decoded from video, and again from the frame cache),
-encoder (f_phi forward + backward, both embodiments), head (the UNet's denoising losses on fixed
+data (the co-training dataset's items, decoded from video, and again from the frame cache; Push-T
+only), encoder (f_phi forward + backward, both embodiments), head (the action head's losses on fixed
 latents, forward + backward), alignment (joint OT with DTW pairing on fixed latents, forward +
-backward), optimizer (AdamW step), and the whole model step (forward + backward).
+backward), optimizer (AdamW step), the whole model step (forward + backward), and the same for a
+Target Only batch (B robot samples, no human). Inputs are random tensors of each rig's shapes.
 Prints a Markdown table.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --data outputs/pusht_study/cpu/data --threads 1
+    OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --rig viperx --threads 1
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import argparse
 import json
 import statistics
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -25,31 +28,53 @@ from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, hu
 from lerobot_egobridge.policy.modeling_egobridge import EgoBridgePolicy
 from lerobot_egobridge.presets import preset_path
 
-IMAGE = (3, 96, 96)
+
+@dataclass(frozen=True)
+class Rig:
+    """Input and output shapes of one rig's datasets (robot; the human sees only the ego camera)."""
+
+    presets: str
+    image: tuple[int, int, int]
+    robot_cameras: tuple[str, ...]
+    ego_camera: str
+    robot_state: int
+    robot_action: int
+    human_state: int
+    human_action: int
 
 
-def build(preset: str) -> tuple[EgoBridgePolicy, int]:
+RIGS = {
+    "pusht": Rig("egobridge_pusht_cpu,egobridge_pusht_paper", (3, 96, 96), ("observation.image",),
+                 "observation.image", 2, 2, 2, 2),
+    "viperx": Rig("egobridge_viperx_cpu,egobridge_real", (3, 48, 64),
+                  ("observation.images.ego", "observation.images.wrist_left", "observation.images.wrist_right"),
+                  "observation.images.ego", 14, 14, 6, 6),
+}  # fmt: skip
+
+
+def build(preset: str, rig: Rig) -> tuple[EgoBridgePolicy, int]:
     raw = json.loads(preset_path(preset).read_text())
     fields = {k: v for k, v in raw["policy"].items() if k not in ("type", "normalization_mapping")}
     cfg = EgoBridgeConfig(**fields)
-    cfg.input_features = {"observation.image": PolicyFeature(FeatureType.VISUAL, IMAGE),
-                          "observation.state": PolicyFeature(FeatureType.STATE, (2,))}  # fmt: skip
-    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (2,))}
-    cfg.human_features = {human_key("observation.image"): PolicyFeature(FeatureType.VISUAL, IMAGE),
-                          human_key("observation.state"): PolicyFeature(FeatureType.STATE, (2,)),
-                          human_key("action"): PolicyFeature(FeatureType.ACTION, (2,))}  # fmt: skip
+    cfg.input_features = {cam: PolicyFeature(FeatureType.VISUAL, rig.image) for cam in rig.robot_cameras}
+    cfg.input_features["observation.state"] = PolicyFeature(FeatureType.STATE, (rig.robot_state,))
+    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (rig.robot_action,))}
+    cfg.human_features = {human_key(rig.ego_camera): PolicyFeature(FeatureType.VISUAL, rig.image),
+                          human_key("observation.state"): PolicyFeature(FeatureType.STATE, (rig.human_state,)),
+                          human_key("action"): PolicyFeature(FeatureType.ACTION, (rig.human_action,))}  # fmt: skip
     return EgoBridgePolicy(cfg), raw["batch_size"]
 
 
-def batch(policy: EgoBridgePolicy, b: int) -> dict[str, torch.Tensor]:
+def batch(policy: EgoBridgePolicy, rig: Rig, b: int) -> dict[str, torch.Tensor]:
     k = policy.config.chunk_size
-    out = {}
-    for prefix in ("", "observation.human."):
-        image = "observation.image" if not prefix else human_key("observation.image")
-        state = "observation.state" if not prefix else human_key("observation.state")
-        action = "action" if not prefix else human_key("action")
-        out |= {image: torch.rand(b, *IMAGE), state: torch.rand(b, 2) * 2 - 1,
-                action: torch.rand(b, k, 2) * 2 - 1, f"{action}_is_pad": torch.zeros(b, k, dtype=torch.bool)}  # fmt: skip
+    out = {cam: torch.rand(b, *rig.image) for cam in rig.robot_cameras}
+    out[human_key(rig.ego_camera)] = torch.rand(b, *rig.image)
+    for prefix, state, action in (("", rig.robot_state, rig.robot_action),
+                                  ("observation.human.", rig.human_state, rig.human_action)):  # fmt: skip
+        state_key = human_key("observation.state") if prefix else "observation.state"
+        action_key = human_key("action") if prefix else "action"
+        out |= {state_key: torch.rand(b, state) * 2 - 1, action_key: torch.rand(b, k, action) * 2 - 1,
+                f"{action_key}_is_pad": torch.zeros(b, k, dtype=torch.bool)}  # fmt: skip
     return out
 
 
@@ -63,10 +88,11 @@ def timed(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def model_parts(preset: str, repeats: int) -> dict[str, float]:
-    policy, b = build(preset)
+def model_parts(preset: str, rig: Rig, repeats: int) -> dict[str, float]:
+    policy, b = build(preset, rig)
     policy.train()
-    model, data = policy.model, batch(policy, b)
+    model, data = policy.model, batch(policy, rig, b)
+    robot_only = {k: v for k, v in data.items() if not k.startswith("observation.human.")}
     opt = torch.optim.AdamW(policy.parameters(), lr=1e-4)
 
     def encoder():
@@ -86,13 +112,14 @@ def model_parts(preset: str, repeats: int) -> dict[str, float]:
         zr, zh = z_r.clone().requires_grad_(), z_h.clone().requires_grad_()
         policy.alignment(zh, zr, data[human_key("action")], data["action"][..., dims]).loss.backward()
 
-    def full():
+    def full(inputs=data):
         opt.zero_grad()
-        policy.forward(data)[0].backward()
+        policy.forward(inputs)[0].backward()
 
     return {"batch": b, "encoder": timed(encoder, repeats), "head": timed(head, repeats),
             "alignment": timed(alignment, repeats), "optimizer": timed(opt.step, repeats),
-            "model_step": timed(full, repeats)}  # fmt: skip
+            "model_step": timed(full, repeats),
+            "model_step (Target Only)": timed(lambda: full(robot_only), repeats)}  # fmt: skip
 
 
 def data_parts(root: Path, chunk_size: int, b: int, repeats: int) -> dict[str, float]:
@@ -118,27 +145,33 @@ def data_parts(root: Path, chunk_size: int, b: int, repeats: int) -> dict[str, f
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--presets", default="egobridge_pusht_cpu,egobridge_pusht_paper")
-    parser.add_argument("--data", type=Path, default=None, help="a collect-pusht-mixture folder (robot/, human/)")
+    parser.add_argument("--rig", choices=sorted(RIGS), default="pusht")
+    parser.add_argument("--presets", default=None, help="comma-separated presets (default: the rig's cpu and paper)")
+    parser.add_argument("--data", type=Path, default=None, help="Push-T: a collect-pusht-mixture folder (robot/, human/)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    if args.data is not None and args.rig != "pusht":
+        parser.error("--data: the data parts are measured on Push-T datasets only")
+    rig = RIGS[args.rig]
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     rows = {}
-    for preset in args.presets.split(","):
-        rows[preset] = model_parts(preset, args.repeats)
+    for preset in (args.presets or rig.presets).split(","):
+        rows[preset] = model_parts(preset, rig, args.repeats)
         if args.data is not None:
-            policy, b = build(preset)
+            policy, b = build(preset, rig)
             rows[preset] |= data_parts(args.data, policy.config.chunk_size, b, args.repeats)
-    parts = ["data (decode)", "data (cached)", "encoder", "head", "alignment", "optimizer", "model_step"]
+    parts = ["data (decode)", "data (cached)", "encoder", "head", "alignment", "optimizer", "model_step",
+             "model_step (Target Only)"]
     parts = [p for p in parts if all(p in r for r in rows.values())]
     print(f"| preset (B robot + B human) | {' | '.join(parts)} |")
     print("|---|" + "---|" * len(parts))
     for preset, r in rows.items():
         print(f"| {preset} (B={r['batch']}) | " + " | ".join(f"{1000 * r[p]:.0f} ms" for p in parts) + " |")
     print(f"\n{args.threads} thread(s), median of {args.repeats} steps, each part timed alone (forward + backward; "
-          "head and alignment on fixed latents); model_step = the whole forward + backward, the optimizer step apart.")
+          "head and alignment on fixed latents); model_step = the whole forward + backward, the optimizer step apart; "
+          "Target Only = the same on the robot samples alone.")
 
 
 if __name__ == "__main__":

@@ -112,7 +112,7 @@ def model_parts(preset: str, rig: Rig, repeats: int) -> dict[str, float]:
         zr, zh = z_r.clone().requires_grad_(), z_h.clone().requires_grad_()
         policy.alignment(zh, zr, data[human_key("action")], data["action"][..., dims]).loss.backward()
 
-    def full(inputs=data):
+    def full(inputs: dict[str, torch.Tensor] = data) -> None:
         opt.zero_grad()
         policy.forward(inputs)[0].backward()
 

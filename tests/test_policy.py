@@ -205,7 +205,7 @@ def test_a_state_dimension_the_demos_hold_still_is_not_blown_up_and_the_floor_is
     cfg = make_config()
     std = torch.full((14,), 0.5)
     std[3] = 1e-4  # a wrist joint a scripted expert holds within 1e-3 rad
-    human_std = torch.tensor([0.1, 0.2, 0.1, 0.1, 0.2, 0.4])
+    human_std = torch.tensor([0.1, 0.2, 1e-4, 0.1, 0.2, 0.4])  # floored on its own feature's largest, 0.4
     stats = {
         "observation.state": {"mean": torch.zeros(14), "std": std},
         "action": {"mean": torch.zeros(14), "std": torch.full((14,), 1e-4)},
@@ -219,7 +219,10 @@ def test_a_state_dimension_the_demos_hold_still_is_not_blown_up_and_the_floor_is
     expected = state / std.clamp(min=0.05)  # 0.1 x the largest std, 0.5
     torch.testing.assert_close(out["observation.state"], expected, rtol=1e-4, atol=1e-4)
     assert float(out["observation.state"][0, 3]) == pytest.approx(4.0, rel=1e-3)  # not 2000
-    torch.testing.assert_close(out[human_key("observation.state")], human_state / human_std, rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(
+        out[human_key("observation.state")], human_state / human_std.clamp(min=0.04), rtol=1e-4, atol=1e-4
+    )
+    assert float(out[human_key("observation.state")][0, 2]) == pytest.approx(5.0, rel=1e-3)
     action = torch.full((1, 6, 14), 2e-4)  # actions keep their own stats: they are outputs, never fed back
     torch.testing.assert_close(pre({"observation.state": state, "action": action})["action"], action / 1e-4, rtol=1e-3, atol=1e-3)
 

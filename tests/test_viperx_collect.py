@@ -63,6 +63,7 @@ def test_collect_robot_dataset(tmp_path: Path) -> None:
     # codec's artefacts (crf 30, 4:2:0) would be a training-only input the policy can learn to need.
     from lerobot_egobridge.evaluation import DEMO_SEED
 
+    # episode 0 is DEMO_SEED's: the expert solves that scene in q1 (were it to fail, collect moves to the next seed)
     obs, _ = ViperXEnv(quadrants=(1,), observation_height=24, observation_width=32).reset(
         seed=DEMO_SEED, options={"quadrant": 1}
     )

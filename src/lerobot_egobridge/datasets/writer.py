@@ -11,8 +11,9 @@ that the main process re-reads and encodes once (see parts.py), and image datase
 is evaluated on the simulator's clean renders, so their video must not carry artefacts the renders
 lack. LeRobot's default (4:2:0 chroma, crf 30) costs a 48x64 ViperX ego frame a mean 0.036 of its
 [0, 1] range and blurs the green target pad into its neighbours; a policy trained on such frames
-read the pad offline and ignored it in closed loop. 4:4:4 at crf 0 stays within 0.008 of the render
-(colour-space rounding only) for ~7x the bytes, small at sim frame sizes.
+chose the target's arm on dataset frames and the same arm on every fresh render. 4:4:4 at crf 0
+stays within 0.008 of the render (colour-space rounding only) for ~5x the bytes over three cameras,
+small at sim frame sizes (benchmarks/sim_frame_fidelity.py).
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 CONVERSION_RECORD = "meta/egobridge_conversion.json"
-RENDERED_VIDEO = {"pix_fmt": "yuv444p", "crf": 0}
-"""Encoder options for simulated demos, over h264's defaults (yuv420p, crf 30) for recordings."""
 """Where converters record their options and per-recording summaries inside the dataset."""
+RENDERED_VIDEO = {"pix_fmt": "yuv444p", "crf": 0}
+"""Encoder options for simulated demos, over RGBEncoderConfig's defaults (yuv420p, crf 30) kept for recordings."""
 
 
 def create_dataset(

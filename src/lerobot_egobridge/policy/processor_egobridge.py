@@ -6,7 +6,9 @@ pipeline, so a checkpoint carries them and ``lerobot-eval`` needs nothing extra.
 
 A state dimension the demos barely move gets its std raised to ``state_std_floor`` times its
 feature's largest std: a scripted ViperX expert holds each wrist joint within 1e-3 rad (std 1e-4),
-so the 0.2 rad a policy's own orientation errors give it in closed loop arrived as z = 2000.
+so the ~0.2 rad a policy's own orientation errors gave it in one traced closed-loop episode arrived
+as z = 2000. Not yet covered: fine-tuning with ``lerobot-train --policy.path`` overrides the saved
+stats with the new dataset's raw ones (LeRobot's ``preprocessor_overrides``), which drops the floor.
 """
 
 from __future__ import annotations

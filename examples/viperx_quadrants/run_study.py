@@ -24,10 +24,10 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 2 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per
 cell (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame
 cache, the paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not
-been run end to end: Target Only's learning curve at these sizes is 0/30 in the seen quadrants at
-2000 and 4000 steps and at best 1/30 in a 12000-step run, and a co-trained step costs about 1 s on
-one thread beside a second job, so the four trainings alone exceed 2 hours on 2 cores
-(docs/benchmarks.md, "ViperX learning curve").
+been run end to end. Target Only at these sizes succeeds in 2 of 30 seen-quadrant episodes at 4000
+steps (2-3/30 at 4000-12000 steps), after two input fixes (demo video that matches the renders; a std floor
+for state dimensions the expert holds still); a co-trained step costs 2.5x a Target Only step
+(docs/benchmarks.md, "ViperX learning curve", "ViperX training step").
 """
 
 from __future__ import annotations

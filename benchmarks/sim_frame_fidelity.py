@@ -30,6 +30,7 @@ def main() -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_egobridge.datasets.writer import create_dataset, finalize, save_episode
+    from lerobot_egobridge.viperx.collect import demo_frame
     from lerobot_egobridge.viperx.env import ViperXEnv
     from lerobot_egobridge.viperx.experts import run_expert_episode
     from lerobot_egobridge.viperx.rig import CAMERAS, FPS, robot_features
@@ -37,13 +38,7 @@ def main() -> None:
     env = ViperXEnv(observation_height=args.height, observation_width=args.width)
     frames: list[dict] = []
 
-    def keep(obs: dict, action: np.ndarray, info: dict) -> None:
-        frame = {f"observation.images.{cam}": img.copy() for cam, img in obs["pixels"].items()}
-        frame |= {"observation.state": obs["agent_pos"].astype(np.float32), "action": action.astype(np.float32),
-                  "action.joints": np.asarray(info["action_joints"], np.float32), "task": "fidelity"}  # fmt: skip
-        frames.append(frame)
-
-    if not run_expert_episode(env, args.seed, {"quadrant": args.quadrant}, on_step=keep):
+    if not run_expert_episode(env, args.seed, {"quadrant": args.quadrant}, on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, "robot", "fidelity"))):
         raise SystemExit(f"the expert failed seed {args.seed}; pick another --seed")
     print(f"{len(frames)} frames at {args.height}x{args.width}, seed {args.seed}\n")
     print("| video | camera | mean abs error | max abs error | KiB |")

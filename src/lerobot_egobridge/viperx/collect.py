@@ -32,7 +32,8 @@ ATTEMPTS_PER_EPISODE = 3
 HUMAN_SEED_OFFSET = 20_000  # default human seeds sit this far above the robot's: no robot scene replayed
 
 
-def _frame(obs: dict, action: np.ndarray, info: dict, embodiment: str, task: str) -> dict:
+def demo_frame(obs: dict, action: np.ndarray, info: dict, embodiment: str, task: str) -> dict:
+    """One env step as a LeRobotDataset frame in the layout above."""
     frame = {f"observation.images.{cam}": img for cam, img in obs["pixels"].items()}
     frame["observation.state"] = np.asarray(obs["agent_pos"], dtype=np.float32)
     frame["action"] = np.asarray(action, dtype=np.float32)
@@ -83,7 +84,7 @@ def collect(
                     env,
                     seed + tried,
                     {"quadrant": quadrant} if quadrant is not None else None,
-                    on_step=lambda o, a, i: frames.append(_frame(o, a, i, embodiment, env.task_description)),
+                    on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, embodiment, env.task_description)),
                 )
                 tried += 1
                 if ok:

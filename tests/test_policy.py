@@ -197,15 +197,16 @@ def test_small_conv_trunk_serves_the_transformer_stems_and_round_trips(tmp_path)
     torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
 
 
-def test_a_state_dimension_the_demos_hold_still_is_not_blown_up_and_the_floor_is_saved(tmp_path):
+def test_a_state_dimension_the_demos_hold_still_is_frozen_a_small_one_floored_and_both_are_saved(tmp_path):
     from lerobot.policies.factory import make_pre_post_processors
 
-    from lerobot_egobridge.policy.processor_egobridge import make_egobridge_pre_post_processors
+    from lerobot_egobridge.policy.processor_egobridge import condition_state_stats, make_egobridge_pre_post_processors
 
-    cfg = make_config()
+    cfg = make_config()  # state_std_floor 0.1, state_freeze_ratio 0.01
     std = torch.full((14,), 0.5)
-    std[3] = 1e-4  # a wrist joint a scripted expert holds within 1e-3 rad
-    human_std = torch.tensor([0.1, 0.2, 1e-4, 0.1, 0.2, 0.4])  # floored on its own feature's largest, 0.4
+    std[3] = 1e-4  # a wrist joint a scripted expert holds within 1e-3 rad: under 0.01 x 0.5, frozen
+    std[5] = 0.02  # one it barely moves: over 0.005, under 0.05, floored to 0.05
+    human_std = torch.tensor([0.1, 0.2, 1e-4, 0.1, 0.01, 0.4])  # on its own feature's largest, 0.4
     stats = {
         "observation.state": {"mean": torch.zeros(14), "std": std},
         "action": {"mean": torch.zeros(14), "std": torch.full((14,), 1e-4)},
@@ -216,25 +217,34 @@ def test_a_state_dimension_the_demos_hold_still_is_not_blown_up_and_the_floor_is
     state = torch.full((1, 14), 0.2)
     human_state = torch.full((1, 6), 0.2)
     out = pre({"observation.state": state, human_key("observation.state"): human_state})
-    expected = state / std.clamp(min=0.05)  # 0.1 x the largest std, 0.5
+    expected = state / std.clamp(min=0.05)
+    expected[0, 3] = 0.0
     torch.testing.assert_close(out["observation.state"], expected, rtol=1e-4, atol=1e-4)
-    assert float(out["observation.state"][0, 3]) == pytest.approx(4.0, rel=1e-3)  # not 2000
-    torch.testing.assert_close(
-        out[human_key("observation.state")], human_state / human_std.clamp(min=0.04), rtol=1e-4, atol=1e-4
-    )
-    assert float(out[human_key("observation.state")][0, 2]) == pytest.approx(5.0, rel=1e-3)
+    assert float(out["observation.state"][0, 3]) == 0.0  # not 2000, whatever the robot does with it
+    assert float(out["observation.state"][0, 5]) == pytest.approx(4.0, rel=1e-3)  # not 10
+    human_expected = human_state / human_std.clamp(min=0.04)
+    human_expected[0, 2] = 0.0
+    torch.testing.assert_close(out[human_key("observation.state")], human_expected, rtol=1e-4, atol=1e-4)
     action = torch.full((1, 6, 14), 2e-4)  # actions keep their own stats: they are outputs, never fed back
     torch.testing.assert_close(pre({"observation.state": state, "action": action})["action"], action / 1e-4, rtol=1e-3, atol=1e-3)
 
+    features = {"observation.state": cfg.input_features["observation.state"]}
+    once = condition_state_stats(stats, features, 0.1, 0.01)
+    twice = condition_state_stats(once, features, 0.1, 0.01)
+    torch.testing.assert_close(twice["observation.state"]["std"], once["observation.state"]["std"])
+
     pre.save_pretrained(tmp_path)
-    post.save_pretrained(tmp_path)  # a checkpoint carries the floored stats: lerobot-eval needs nothing else
+    post.save_pretrained(tmp_path)  # a checkpoint carries the conditioned stats: lerobot-eval needs nothing else
     reloaded, _ = make_pre_post_processors(cfg, pretrained_path=str(tmp_path))
     torch.testing.assert_close(reloaded({"observation.state": state})["observation.state"], expected, rtol=1e-4, atol=1e-4)
 
-    plain, _ = make_egobridge_pre_post_processors(make_config(state_std_floor=0.0), dataset_stats=stats)
+    floor_only, _ = make_egobridge_pre_post_processors(make_config(state_freeze_ratio=0.0), dataset_stats=stats)
+    assert float(floor_only({"observation.state": state})["observation.state"][0, 3]) == pytest.approx(4.0, rel=1e-3)
+    plain, _ = make_egobridge_pre_post_processors(make_config(state_std_floor=0.0, state_freeze_ratio=0.0), dataset_stats=stats)
     assert float(plain({"observation.state": state})["observation.state"][0, 3]) == pytest.approx(2000, rel=1e-3)
-    with pytest.raises(ValueError, match="state_std_floor"):
-        make_config(state_std_floor=2.0)
+    for name in ("state_std_floor", "state_freeze_ratio"):
+        with pytest.raises(ValueError, match=name):
+            make_config(**{name: 2.0})
 
 
 def make_pusht_like_config(**overrides) -> EgoBridgeConfig:

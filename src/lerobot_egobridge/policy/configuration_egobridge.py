@@ -79,10 +79,13 @@ class EgoBridgeConfig(PreTrainedConfig):
             ``observation.images.ego`` or the only camera. Every other robot camera gets its own
             wrist stem.
     Inputs:
-        state_std_floor: z-scoring (the paper's) divides each state dimension by its std; one the
-            demos barely move (a wrist joint a scripted expert holds still) would turn closed-loop
-            drift into huge inputs, so its std is raised to this fraction of the feature's largest
-            (``processor_egobridge.floor_state_std``); 0 = plain z-scores.
+        state_std_floor, state_freeze_ratio: z-scoring (the paper's) divides each state dimension by
+            its std, so one the demos barely move (a wrist joint a scripted expert holds still) would
+            turn closed-loop drift into huge inputs. A dimension whose std is below
+            ``state_freeze_ratio`` x its feature's largest is frozen (z = 0: the demos never vary it,
+            so it has nothing to teach); every other one has its std raised to at least
+            ``state_std_floor`` x the largest (``processor_egobridge.condition_state_stats``).
+            Both 0 = the paper's plain z-scores.
     Model (transformer backbone, appendix "Network Architecture"):
         chunk_size (k), n_action_steps, d_model (d), d_proj, stem_heads (D_stem), attn_head_dim
         (d_attn), n_stem_queries (L), n_context_tokens (M), trunk_heads (D_trunk), trunk_layers
@@ -129,6 +132,7 @@ class EgoBridgeConfig(PreTrainedConfig):
         }
     )
     state_std_floor: float = 0.1
+    state_freeze_ratio: float = 0.01
 
     # Human dataset (co-training).
     human_repo_id: str | None = None
@@ -202,8 +206,9 @@ class EgoBridgeConfig(PreTrainedConfig):
         if self.image_encoder == "small_conv" and self.pretrained_backbone_weights:
             raise ValueError("egobridge: pretrained_backbone_weights are ResNet-18 weights; image_encoder=small_conv has none")
         self._check_choice("action_layout", ACTION_LAYOUTS)
-        if not 0 <= self.state_std_floor <= 1:
-            raise ValueError(f"egobridge: state_std_floor is a fraction in [0, 1], got {self.state_std_floor}")
+        for name in ("state_std_floor", "state_freeze_ratio"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"egobridge: {name} is a fraction in [0, 1], got {getattr(self, name)}")
         if self.n_obs_steps != 1:
             raise ValueError(f"egobridge uses one observation step (paper); got n_obs_steps={self.n_obs_steps}")
         if not 1 <= self.n_action_steps <= self.chunk_size:

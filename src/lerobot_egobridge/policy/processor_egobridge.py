@@ -4,11 +4,14 @@ Robot keys are normalised with the robot dataset's stats and ``observation.human
 the human dataset's own stats (paper: z-score per embodiment). Both live in the saved
 pipeline, so a checkpoint carries them and ``lerobot-eval`` needs nothing extra.
 
-A state dimension the demos barely move gets its std raised to ``state_std_floor`` times its
-feature's largest std: a scripted ViperX expert holds each wrist joint within 1e-3 rad (std 1e-4),
-so the ~0.2 rad a policy's own orientation errors gave it in one traced closed-loop episode arrived
-as z = 2000. Not yet covered: fine-tuning with ``lerobot-train --policy.path`` overrides the saved
-stats with the new dataset's raw ones (LeRobot's ``preprocessor_overrides``), which drops the floor.
+State dimensions the demos barely move are conditioned before the normaliser is built
+(``condition_state_stats``). A scripted ViperX expert holds forearm roll and wrist rotate within
+1e-3 rad (std 1e-4); in closed loop a policy's own orientation errors move them by ~0.1-0.2 rad,
+which plain z-scores turn into z = 2000. Flooring their std at a tenth of the largest still left
+|z| ~ 1.5 in the idle arm, enough to move the active arm's chunk by 4 cm in one traced episode; the
+demos never vary them, so the policy has nothing to learn from them and they are frozen (z = 0).
+Not yet covered: fine-tuning with ``lerobot-train --policy.path`` overrides the saved stats with
+the new dataset's raw ones (LeRobot's ``preprocessor_overrides``), which drops both.
 """
 
 from __future__ import annotations
@@ -28,8 +31,10 @@ def make_egobridge_pre_post_processors(
     config: EgoBridgeConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> tuple[Any, Any]:
     human_obs = {k: ft for k, ft in config.human_features.items() if ft.type is not FeatureType.ACTION}
-    if dataset_stats is not None and config.state_std_floor > 0:
-        dataset_stats = floor_state_std(dataset_stats, {**config.input_features, **human_obs}, config.state_std_floor)
+    if dataset_stats is not None:
+        dataset_stats = condition_state_stats(
+            dataset_stats, {**config.input_features, **human_obs}, config.state_std_floor, config.state_freeze_ratio
+        )
     steps = make_default_policy_processor_steps(config, dataset_stats)
     normalize = NormalizerProcessorStep(
         features={**config.input_features, **config.output_features, **human_obs},
@@ -55,13 +60,24 @@ def make_egobridge_pre_post_processors(
     return make_policy_processor_pipelines(input_steps=input_steps, output_steps=[steps.unnormalize, steps.to_cpu])
 
 
-def floor_state_std(
-    stats: dict[str, dict[str, Any]], features: dict[str, PolicyFeature], ratio: float
+def condition_state_stats(
+    stats: dict[str, dict[str, Any]], features: dict[str, PolicyFeature], floor: float, freeze: float
 ) -> dict[str, dict[str, Any]]:
-    """``stats`` with each STATE feature's per-dimension std raised to at least ``ratio`` x its largest."""
+    """``stats`` with each STATE feature's per-dimension std conditioned on the feature's largest, m.
+
+    A dimension whose std is below ``freeze`` x m gets std = inf, so its z-score is 0 whatever the
+    robot does; every other one is raised to at least ``floor`` x m. Idempotent (m is taken over the
+    finite stds), so stats that were conditioned once pass through unchanged.
+    """
     out = dict(stats)
     for key, feature in features.items():
         if feature.type is FeatureType.STATE and "std" in stats.get(key, {}):
             std = torch.as_tensor(stats[key]["std"], dtype=torch.float32)
-            out[key] = {**stats[key], "std": std.clamp(min=ratio * float(std.max()))}
+            finite = std[torch.isfinite(std)]
+            if finite.numel() == 0:
+                continue
+            largest = float(finite.max())
+            conditioned = std.clamp(min=floor * largest)
+            conditioned[std < freeze * largest] = torch.inf
+            out[key] = {**stats[key], "std": conditioned}
     return out

@@ -112,6 +112,14 @@ def test_collect_rejects_bad_input(tmp_path: Path) -> None:
         _run(["--task", "relay", "--embodiment", "human", "--quadrants", "0", "--episodes", "1", "--out",
               str(tmp_path / "r"), "--repo-id", "a/b"])  # fmt: skip
     assert not (tmp_path / "r").exists()
+    with pytest.raises(EgoBridgeError, match="perturb-std"):
+        _run(["--embodiment", "human", "--episodes", "1", "--out", str(tmp_path / "h"), "--repo-id", "a/b",
+              "--perturb-std", "0.01"])  # fmt: skip
+    for bad in ("-0.01", "nan", "inf"):
+        with pytest.raises(EgoBridgeError, match="perturb-std"):
+            _run(["--embodiment", "robot", "--episodes", "1", "--out", str(tmp_path / "n"), "--repo-id", "a/b",
+                  "--perturb-std", bad])  # fmt: skip
+    assert not (tmp_path / "h").exists() and not (tmp_path / "n").exists()
 
 
 @needs_gl

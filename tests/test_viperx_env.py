@@ -12,7 +12,7 @@ import pytest
 from lerobot_egobridge.evaluation import DEMO_SEED as DEFAULT_SEED
 from lerobot_egobridge.viperx.collect import HUMAN_SEED_OFFSET
 from lerobot_egobridge.viperx.env import HAND_PINCH, HAND_START, ViperXEnv
-from lerobot_egobridge.viperx.experts import run_expert_episode
+from lerobot_egobridge.viperx.experts import Perturbation, run_expert_episode
 from lerobot_egobridge.viperx.rig import ARMS as SIDES
 from lerobot_egobridge.viperx.rig import START_ARM_POSE, pose_to_xyz_euler, viperx_fk
 from lerobot_egobridge.viperx.scene import BASE_Y, BASE_Z, headless_gl_available, world_from_ego_cv
@@ -297,3 +297,39 @@ def test_human_pace_is_faster_and_reproducible_per_seed() -> None:
     ratio = np.array(lengths["robot"]) / np.array(lengths["human"])
     assert 1.1 < np.median(ratio) < 2.1, ratio  # HumanStyle.speed 1.3-2x, minus pauses and the early finish
     np.testing.assert_array_equal(_acting_hand_xyz("human", DEFAULT_SEED, 0), _acting_hand_xyz("human", DEFAULT_SEED, 0))
+
+
+def test_perturbed_robot_demos_leave_the_path_keep_the_experts_labels_and_still_succeed() -> None:
+    """DART-style demos: the env executes the expert's grasp points plus an offset, the recorded action is
+    the expert's own (its plan is open-loop, so the same as in the unperturbed episode of that seed) and so
+    are the recorded joints, the acting arm really is elsewhere, its wrist is not twisted to get there, and
+    the expert still delivers the cube."""
+    env = ViperXEnv(obs_type="state")
+
+    def rollout(seed: int, options: dict, perturb: Perturbation | None):
+        actions, joints, state = [], [], []
+        record = lambda o, a, i: (actions.append(a), joints.append(i["action_joints"]), state.append(o["agent_pos"]))  # noqa: E731
+        won = run_expert_episode(env, seed, options, on_step=record, perturb=perturb)
+        arm = 0 if env.episode.goal_xy[1] > 0 else 1  # the left arm picks for targets on the left
+        return won, arm, np.array(actions), np.array(joints), np.array(state)
+
+    wins, drift, twist = [], [], []
+    for k in range(10):
+        seed, options = DEFAULT_SEED + k, {"quadrant": k % 3}
+        _, _, clean_actions, _, clean_state = rollout(seed, options, None)
+        won, arm, actions, joints, state = rollout(seed, options, Perturbation(std=0.02))
+        wins.append(won)
+        n = min(len(actions), len(clean_actions))
+        np.testing.assert_array_equal(actions[:n], clean_actions[:n])
+        labelled = np.array([env.cartesian_from_joints(j) for j in joints])  # the recorded joints reach the action
+        np.testing.assert_allclose(labelled[:, [0, 1, 2, 7, 8, 9]], actions[:, [0, 1, 2, 7, 8, 9]], atol=1e-3)
+        xyz = lambda q: np.array([env.cartesian_from_joints(j)[7 * arm : 7 * arm + 3] for j in q])  # noqa: E731
+        drift.append(np.linalg.norm(xyz(state[:n]) - xyz(clean_state[:n]), axis=-1).max())
+        twist.append(np.abs(state[:, [3, 5, 10, 12]]).max())  # forearm roll, wrist rotate: ~0 on the plan
+    assert sum(wins) >= 9, wins
+    assert min(drift) > 0.01, drift  # m: the acting arm was pushed off the clean run's path in every episode
+    assert max(twist) < 0.05, twist  # rad
+    with pytest.raises(ValueError, match="robot"):
+        run_expert_episode(ViperXEnv(obs_type="state", embodiment="human"), 0, perturb=Perturbation())
+    with pytest.raises(ValueError, match="tau"):
+        Perturbation(tau=0.0)

@@ -34,6 +34,7 @@ def _collect(args: argparse.Namespace) -> int:
         args.height,
         args.width,
         args.overwrite,
+        args.perturb_std,
     )
     print(f"wrote {args.episodes} {args.task}/{args.embodiment} episodes ({tried} seeds tried) to {args.out}")
     return 0
@@ -81,6 +82,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--height", type=positive_int, default=240, help="image height (native 480)")
     c.add_argument("--width", type=positive_int, default=320, help="image width (native 640)")
     c.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    c.add_argument("--perturb-std", type=float, default=0.0,
+                   help="robot only: push the arms off the expert's path by this std (m) while recording, "
+                        "so the demos show how to get back (default 0: the expert's own path)")
     c.set_defaults(func=_collect)
 
     p = subparsers.add_parser(

@@ -14,11 +14,14 @@ Episode ``i`` uses seed ``--seed + i`` (human demos default to seeds of their ow
 above the robot's) and, for the quadrant task, target quadrant
 ``quadrants[i % len(quadrants)]`` (balanced); failed expert episodes are skipped and
 retried with the next seed. Only successful episodes are written, into a temp folder
-beside ``--out`` that is renamed into place when complete.
+beside ``--out`` that is renamed into place when complete. ``--perturb-std`` (robot only) pushes
+the arms off the expert's path while recording (``experts.Perturbation``); the dataset's
+``action`` and ``action.joints`` stay the expert's own.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -54,14 +57,21 @@ def collect(
     height: int,
     width: int,
     overwrite: bool = False,
+    perturb_std: float = 0.0,
 ) -> int:
     """Write ``episodes`` successful expert episodes; returns how many seeds were tried."""
     if task != "quadrants" and tuple(quadrants) != (0, 1, 2, 3):
         raise EgoBridgeError(f"--quadrants: only the quadrants task has quadrants (task is {task})")
+    if not (math.isfinite(perturb_std) and perturb_std >= 0):
+        raise EgoBridgeError(f"--perturb-std must be a finite number >= 0 (metres), got {perturb_std}")
+    if perturb_std > 0 and embodiment != "robot":
+        raise EgoBridgeError("--perturb-std: only robot demos are perturbed (human demos vary by their own style)")
     from tqdm import tqdm
 
     from lerobot_egobridge.viperx.env import ViperXEnv
-    from lerobot_egobridge.viperx.experts import run_expert_episode
+    from lerobot_egobridge.viperx.experts import Perturbation, run_expert_episode
+
+    perturb = Perturbation(std=perturb_std) if perturb_std > 0 else None
 
     env = ViperXEnv(
         task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height, observation_width=width
@@ -85,6 +95,7 @@ def collect(
                     seed + tried,
                     {"quadrant": quadrant} if quadrant is not None else None,
                     on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, embodiment, env.task_description)),
+                    perturb=perturb,
                 )
                 tried += 1
                 if ok:

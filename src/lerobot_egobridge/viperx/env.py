@@ -168,20 +168,28 @@ class ViperXEnv(gym.Env):
             parts.append(np.r_[pose_to_xyz_euler(self.ee_pose_ego(s, block[:6])), block[6]])
         return np.concatenate(parts)
 
-    def _apply_robot_action(self, action: np.ndarray) -> np.ndarray:
+    def robot_joint_targets(self, action: np.ndarray) -> np.ndarray:
+        """The 14 joint targets (per arm 6 joints + gripper) ``action`` gives from the current
+        targets, without applying them: what ``info["action_joints"]`` reports after the step."""
+        if self.embodiment != "robot":
+            raise ValueError("robot_joint_targets: the human embodiment has no joints")
         joints = np.empty(14)
         for k, s in enumerate(ARMS):
             block = action[7 * k : 7 * k + 7]
             if self.action_mode == "cartesian":
                 target = self.base_from_ego[s] @ xyz_euler_to_pose(block[:6])
-                q, _ = viperx_ik(target, self._joint_target[s], restarts=0)
+                joints[7 * k : 7 * k + 6], _ = viperx_ik(target, self._joint_target[s], restarts=0)
             else:
-                q = np.asarray(block[:6], dtype=float)
-            self._joint_target[s] = q
-            joints[7 * k : 7 * k + 6] = q
+                joints[7 * k : 7 * k + 6] = block[:6]
             joints[7 * k + 6] = np.clip(block[6], 0.0, 1.0)
-            self.data.ctrl[self._arm_ctrl[s]] = q
-            self.data.ctrl[list(self._finger_ctrl[s])] = gripper_to_fingers(block[6])
+        return joints
+
+    def _apply_robot_action(self, action: np.ndarray) -> np.ndarray:
+        joints = self.robot_joint_targets(action)
+        for k, s in enumerate(ARMS):
+            self._joint_target[s] = joints[7 * k : 7 * k + 6].copy()
+            self.data.ctrl[self._arm_ctrl[s]] = self._joint_target[s]
+            self.data.ctrl[list(self._finger_ctrl[s])] = gripper_to_fingers(action[7 * k + 6])
         return joints
 
     def _cube_touched_by_robot(self) -> bool:

@@ -13,16 +13,23 @@ People do not move like the robot expert, and DTW pairing exists for that gap, s
 expert moves at its own pace (``HumanStyle``): each demo 1.3-2x faster than the robot's
 timings, with pauses of its own and hover points that wander by a few centimetres, all drawn
 from the env's episode seed (reproducible per seed).
+
+A policy trained on perfect demos has never seen a pose off the expert's path, so in closed loop
+a centimetre of drift sends it further off (DART, Laskey et al. 2017). ``run_expert_episode`` can
+therefore push the robot off its path while recording (``perturb``): the env executes the
+expert's grasp points moved by a wandering offset, the dataset keeps the expert's own action,
+which leads back to the path, and the images and joints show where the arm really is.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
 from lerobot_egobridge.viperx.env import HAND_PINCH, HAND_START, ViperXEnv
-from lerobot_egobridge.viperx.rig import ARMS, START_ARM_POSE, pose_to_xyz_euler, viperx_fk
+from lerobot_egobridge.viperx.rig import ARMS, FPS, START_ARM_POSE, pose_to_xyz_euler, viperx_fk
 from lerobot_egobridge.viperx.scene import TABLE_Z
 from lerobot_egobridge.viperx.tasks import CUBE_HALF, RELAY_HANDOVER
 
@@ -156,15 +163,24 @@ class ViperXExpert:
             frames = _humanise(frames, self.style, self.env.np_random)  # drawn after the episode: same scene
         self._plan = _interpolate(rest, rest_tilt, frames)
 
-    def act(self) -> np.ndarray:
-        """Next action in the env's action space (ego frame)."""
+    def targets(self) -> list[tuple[np.ndarray, float, float]]:
+        """Each arm's next (grasp point in world xyz, tool tilt, gripper), left first; advances the plan."""
         if self._side is not None and self._t >= len(self._plan):
             self._next_stage()
-        parts = []
+        out = []
         for s in ARMS:
             (point, tilt), grip = self._rest[s], 1.0
             if s == self._side:
                 point, grip, tilt = self._plan[self._t, :3], self._plan[self._t, 3], self._plan[self._t, 4]
+            out.append((point, float(tilt), float(grip)))
+        self._t += 1
+        return out
+
+    def action(self, targets: list[tuple[np.ndarray, float, float]]) -> np.ndarray:
+        """The env action (ego frame) that puts each arm's grasp point at its target, the tool tilted
+        ``tilt`` in the arm's own vertical plane."""
+        parts = []
+        for s, (point, tilt, grip) in zip(ARMS, targets, strict=True):
             if self.human:
                 palm = point - HAND_PINCH
                 parts.append(self.env.ego_from_world[:3, :3] @ palm + self.env.ego_from_world[:3, 3])
@@ -173,20 +189,79 @@ class ViperXExpert:
             pose[:3, :3] = self._tool_rotation(s, point, tilt)
             pose[:3, 3] = point - GRASP_DEPTH * pose[:3, 0]
             parts.append(np.r_[pose_to_xyz_euler(self.env.ego_from_world @ pose), grip])
-        self._t += 1
         return np.concatenate(parts).astype(np.float32)
+
+    def act(self) -> np.ndarray:
+        """Next action in the env's action space (ego frame)."""
+        return self.action(self.targets())
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """An Ornstein-Uhlenbeck offset on each robot arm's grasp point: stationary std ``std`` (m) per
+    world axis, correlation time ``tau`` (s), starting at 0; the tool keeps the plan's tilt in the
+    arm's plane at the moved point (an xyz offset at a fixed orientation swings forearm roll and wrist
+    rotate by up to 1 rad near the wrist singularity). The offset fades out linearly over the last
+    ``fade`` (m) of height above the grasp and is off while the gripper is not fully open, so the arms
+    are pushed about in transit and at the hover point (the idle one at its rest height too) but reach
+    the cube on the expert's path (a centimetre off at the grasp already misses the 4 cm cube), and
+    carry it steadily (shaken, it slips out). Drawn from its own generator seeded by the episode seed,
+    so the scene is the unperturbed episode's."""
+
+    std: float = 0.01
+    tau: float = 0.3
+    fade: float = HOVER
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.std) and self.std >= 0 and self.tau > 0 and self.fade > 0):
+            raise ValueError(f"Perturbation needs a finite std >= 0 and tau, fade > 0, got {self}")
+
+    def gain(self, height: float, gripper: float) -> float:
+        """How much of the offset applies to a grasp point planned at ``height`` (m, world z) with
+        ``gripper`` (1 open .. 0 closed)."""
+        if gripper < 1.0:
+            return 0.0
+        return float(np.clip((height - REST_Z) / self.fade, 0.0, 1.0))
+
+    def offsets(self, seed: int, steps: int, fps: int) -> np.ndarray:
+        """(steps, 2, 3) offsets in world metres, left arm first."""
+        rng = np.random.default_rng([seed, 0x5EED])
+        rho = float(np.exp(-1.0 / (fps * self.tau)))
+        out = np.zeros((steps, len(ARMS), 3))
+        for t in range(1, steps):
+            out[t] = rho * out[t - 1] + self.std * np.sqrt(1 - rho**2) * rng.standard_normal((len(ARMS), 3))
+        return out
 
 
 def run_expert_episode(
-    env: ViperXEnv, seed: int, options: dict | None = None, on_step=None, style: HumanStyle | None = HumanStyle()
+    env: ViperXEnv,
+    seed: int,
+    options: dict | None = None,
+    on_step=None,
+    style: HumanStyle | None = HumanStyle(),
+    perturb: Perturbation | None = None,
 ) -> bool:
-    """Roll the expert out once; ``on_step(obs, action, info)`` sees each (obs_t, action_t). Returns success."""
+    """Roll the expert out once; ``on_step(obs, action, info)`` sees each (obs_t, action_t). With
+    ``perturb`` (robot only) the env executes the pushed targets while ``action`` and
+    ``info["action_joints"]`` stay the expert's own (the joints IK gives for them from where the arm
+    is), so a demo shows the way back to the path. Returns success."""
+    if perturb is not None and env.embodiment != "robot":
+        raise ValueError("perturb: only the robot's demos are perturbed (the human's vary by HumanStyle)")
     obs, info = env.reset(seed=seed, options=options)
     expert = ViperXExpert(env, style)
     expert.reset()
-    while True:
-        action = expert.act()
-        next_obs, _, terminated, truncated, info = env.step(action)
+    offsets = perturb.offsets(seed, env.episode_length, FPS) if perturb is not None else None
+    for t in itertools.count():
+        targets = expert.targets()
+        action = expert.action(targets)
+        if offsets is None:
+            next_obs, _, terminated, truncated, info = env.step(action)
+        else:
+            pushed = [(point + perturb.gain(point[2], grip) * offsets[t, k], tilt, grip)
+                      for k, (point, tilt, grip) in enumerate(targets)]  # fmt: skip
+            joints = env.robot_joint_targets(action)
+            next_obs, _, terminated, truncated, info = env.step(expert.action(pushed))
+            info = {**info, "action_joints": joints}
         if on_step is not None:
             on_step(obs, action, info)
         obs = next_obs

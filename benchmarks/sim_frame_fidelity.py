@@ -38,7 +38,8 @@ def main() -> None:
     env = ViperXEnv(observation_height=args.height, observation_width=args.width)
     frames: list[dict] = []
 
-    if not run_expert_episode(env, args.seed, {"quadrant": args.quadrant}, on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, "robot", "fidelity"))):
+    keep = lambda o, a, i: frames.append(demo_frame(o, a, i, "robot", "fidelity"))  # noqa: E731
+    if not run_expert_episode(env, args.seed, {"quadrant": args.quadrant}, on_step=keep):
         raise SystemExit(f"the expert failed seed {args.seed}; pick another --seed")
     print(f"{len(frames)} frames at {args.height}x{args.width}, seed {args.seed}\n")
     print("| video | camera | mean abs error | max abs error | KiB |")

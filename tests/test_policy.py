@@ -235,6 +235,15 @@ def test_a_state_dimension_the_demos_hold_still_is_frozen_a_small_one_floored_an
 
     pre.save_pretrained(tmp_path)
     post.save_pretrained(tmp_path)  # a checkpoint carries the conditioned stats: lerobot-eval needs nothing else
+    from safetensors.torch import load_file
+
+    saved = {path.name: load_file(path) for path in tmp_path.glob("*.safetensors")}
+    frozen = {name: {key for key, value in tensors.items() if not torch.isfinite(value).all()} for name, tensors in saved.items()}
+    # only the normaliser of the inputs holds frozen (inf) stds; the unnormaliser of the actions keeps plain stats
+    assert sorted(k for k, v in frozen.items() if v) == ["policy_preprocessor_step_3_normalizer_processor.safetensors"], frozen
+    assert frozen["policy_preprocessor_step_3_normalizer_processor.safetensors"] == {
+        "observation.state.std", f"{human_key('observation.state')}.std"}, frozen
+    assert any(name.startswith("policy_postprocessor") for name in saved), frozen
     reloaded, _ = make_pre_post_processors(cfg, pretrained_path=str(tmp_path))
     torch.testing.assert_close(reloaded({"observation.state": state})["observation.state"], expected, rtol=1e-4, atol=1e-4)
 

@@ -31,15 +31,16 @@ def make_egobridge_pre_post_processors(
     config: EgoBridgeConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> tuple[Any, Any]:
     human_obs = {k: ft for k, ft in config.human_features.items() if ft.type is not FeatureType.ACTION}
+    input_stats = dataset_stats
     if dataset_stats is not None:
-        dataset_stats = condition_state_stats(
+        input_stats = condition_state_stats(
             dataset_stats, {**config.input_features, **human_obs}, config.state_std_floor, config.state_freeze_ratio
         )
-    steps = make_default_policy_processor_steps(config, dataset_stats)
+    steps = make_default_policy_processor_steps(config, dataset_stats)  # its unnormaliser: plain stats
     normalize = NormalizerProcessorStep(
         features={**config.input_features, **config.output_features, **human_obs},
         norm_map=config.normalization_mapping,
-        stats=dataset_stats,
+        stats=input_stats,
     )
     input_steps = [steps.rename_observations, steps.add_batch_dim, steps.to_device, normalize]
 

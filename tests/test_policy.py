@@ -197,6 +197,48 @@ def test_small_conv_trunk_serves_the_transformer_stems_and_round_trips(tmp_path)
     torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
 
 
+def test_random_shift_crops_each_training_frame_from_its_padded_self_and_leaves_acting_alone():
+    """Every shifted frame equals the replicate-padded frame cropped at one offset within +-pixels (found by
+    search, not by replaying the random draw); offsets differ across the batch; eval mode is the identity."""
+    from lerobot_egobridge.policy.random_shift import RandomShift
+
+    torch.manual_seed(0)
+    p, images = 3, torch.rand(16, 3, 12, 10)
+    shift = RandomShift(p).train()
+    out = shift(images)
+    offsets = set()
+    for image, shifted in zip(images, out, strict=True):
+        padded = F.pad(image[None], (p, p, p, p), mode="replicate")[0]
+        found = [(dy, dx) for dy in range(2 * p + 1) for dx in range(2 * p + 1)
+                 if torch.equal(padded[:, dy : dy + 12, dx : dx + 10], shifted)]  # fmt: skip
+        assert found, "a shifted frame is not a crop of its padded frame"
+        offsets.add(found[0])
+    assert len(offsets) > 4
+    assert torch.equal(shift.eval()(images), images)
+    assert torch.equal(RandomShift(0).train()(images), images)
+    with pytest.raises(ValueError, match="image_shift"):
+        make_config(image_shift=-1)
+    with pytest.raises(ValueError, match="image_shift"):
+        make_config(backbone="diffusion", image_shift=2)
+
+
+def test_image_shift_reaches_every_vision_stem_while_training_only(tmp_path):
+    torch.manual_seed(0)
+    cfg = make_config(image_encoder="small_conv", image_shift=4)
+    policy = EgoBridgePolicy(cfg)
+    stems = [policy.model.ego_stem, *policy.model.wrist_stems]
+    assert all(s.shift.pixels == 4 for s in stems)
+    batch = make_batch(cfg)
+    policy.train()
+    first, _ = policy.forward(batch)
+    second, _ = policy.forward(batch)
+    assert not torch.equal(first, second)  # new offsets on every step
+    policy.eval().save_pretrained(tmp_path)
+    loaded = EgoBridgePolicy.from_pretrained(tmp_path).eval()
+    assert loaded.config.image_shift == 4
+    torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
+
+
 def test_a_state_dimension_the_demos_hold_still_is_frozen_a_small_one_floored_and_both_are_saved(tmp_path):
     from lerobot.policies.factory import make_pre_post_processors
 

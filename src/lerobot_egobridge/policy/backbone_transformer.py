@@ -17,6 +17,7 @@ from torch import Tensor, nn
 
 from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
+from lerobot_egobridge.policy.random_shift import RandomShift
 from lerobot_egobridge.policy.small_conv import SmallConvTrunk
 
 
@@ -70,7 +71,8 @@ class VisionStem(nn.Module):
 
     The trunk is ResNet-18 up to its last conv block (the paper's), or with ``image_encoder="small_conv"``
     the CPU-sized :class:`SmallConvTrunk`. ResNet weights start random unless ``weights_path`` names a
-    local torchvision ResNet-18 state dict: nothing is downloaded.
+    local torchvision ResNet-18 state dict: nothing is downloaded. ``image_shift`` > 0 shifts training
+    frames at random (:class:`RandomShift`) before the trunk.
     """
 
     def __init__(
@@ -82,8 +84,10 @@ class VisionStem(nn.Module):
         head_dim: int,
         weights_path: str | None = None,
         image_encoder: str = "resnet",
+        image_shift: int = 0,
     ):
         super().__init__()
+        self.shift = RandomShift(image_shift)
         if image_encoder == "small_conv":
             self.backbone = SmallConvTrunk()
             channels = self.backbone.out_channels
@@ -96,7 +100,7 @@ class VisionStem(nn.Module):
         self.stem = QueryStem(d_proj, d_model, n_queries, heads, head_dim)
 
     def forward(self, images: Tensor) -> Tensor:
-        fmap = self.backbone(images)  # (B, C, h, w)
+        fmap = self.backbone(self.shift(images))  # (B, C, h, w)
         patches = fmap.flatten(2).transpose(1, 2)
         return self.stem(self.proj(patches))
 
@@ -186,7 +190,7 @@ class EgoBridgeTransformer(nn.Module):
         self.wrist_cameras = config.wrist_cameras()
         self.action_layout = config.resolved_action_layout()
         self.human_dims = config.resolved_human_action_dims()
-        vision = {"weights_path": weights, "image_encoder": config.image_encoder}
+        vision = {"weights_path": weights, "image_encoder": config.image_encoder, "image_shift": config.image_shift}
         self.ego_stem = VisionStem(config.d_proj, *stem_args, **vision)
         self.wrist_stems = nn.ModuleList(VisionStem(config.d_proj, *stem_args, **vision) for _ in self.wrist_cameras)
         self.robot_proprio = ProprioStem(robot_state.shape[0], config.d_proj, *stem_args) if robot_state else None

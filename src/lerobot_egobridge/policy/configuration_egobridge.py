@@ -94,6 +94,9 @@ class EgoBridgeConfig(PreTrainedConfig):
             trunk, ``policy.small_conv``); for both backbones.
         pretrained_backbone_weights: a local ResNet-18 state-dict file; None = random init (nothing
             is ever downloaded).
+        image_shift: while training, shift every camera frame by up to this many pixels in x and y
+            (replicate padding, one random offset per frame; ``policy.random_shift``); 0 = off. The
+            diffusion backbone has LeRobot's random crop instead (``crop_shape``).
         action_layout: "arms" = per-arm [xyz, euler, gripper] blocks of 7 (robot loss SmoothL1 xyz +
             SmoothL1 gripper + 0.5 MSE euler); "plain" = SmoothL1 on every dim; "auto" = "arms"
             when the action size is a multiple of 7.
@@ -162,6 +165,7 @@ class EgoBridgeConfig(PreTrainedConfig):
     head_dim: int = 64
     dropout: float = 0.1
     action_layout: str = "auto"
+    image_shift: int = 0
 
     # Diffusion backbone (LeRobot's DiffusionConfig fields of the same names).
     vision_backbone: str = "resnet18"
@@ -209,6 +213,10 @@ class EgoBridgeConfig(PreTrainedConfig):
         for name in ("state_std_floor", "state_freeze_ratio"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"egobridge: {name} is a fraction in [0, 1], got {getattr(self, name)}")
+        if self.image_shift < 0:
+            raise ValueError(f"egobridge: image_shift is a number of pixels >= 0, got {self.image_shift}")
+        if self.image_shift and self.backbone != "transformer":
+            raise ValueError("egobridge: image_shift is the transformer backbone's; the diffusion backbone has crop_shape")
         if self.n_obs_steps != 1:
             raise ValueError(f"egobridge uses one observation step (paper); got n_obs_steps={self.n_obs_steps}")
         if not 1 <= self.n_action_steps <= self.chunk_size:

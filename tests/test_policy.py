@@ -203,26 +203,28 @@ def test_random_shift_crops_each_training_frame_from_its_padded_self_and_leaves_
     from lerobot_egobridge.policy.random_shift import RandomShift
 
     torch.manual_seed(0)
-    p, images = 3, torch.rand(16, 3, 12, 10)
+    p, images = 3, torch.rand(64, 3, 12, 10)
     shift = RandomShift(p).train()
     out = shift(images)
-    offsets = set()
+    offsets = []
     for image, shifted in zip(images, out, strict=True):
         padded = F.pad(image[None], (p, p, p, p), mode="replicate")[0]
         found = [(dy, dx) for dy in range(2 * p + 1) for dx in range(2 * p + 1)
                  if torch.equal(padded[:, dy : dy + 12, dx : dx + 10], shifted)]  # fmt: skip
         assert found, "a shifted frame is not a crop of its padded frame"
-        offsets.add(found[0])
-    assert len(offsets) > 4
+        offsets.append(found[0])
+    dys, dxs = {dy for dy, _ in offsets}, {dx for _, dx in offsets}
+    assert {0, 2 * p} <= dys and {0, 2 * p} <= dxs  # the whole +-p range, in both axes
+    assert any(dy != dx for dy, dx in offsets)  # drawn independently
     assert torch.equal(shift.eval()(images), images)
     assert torch.equal(RandomShift(0).train()(images), images)
+
+
+def test_image_shift_reaches_every_vision_stem_while_training_only(tmp_path):
     with pytest.raises(ValueError, match="image_shift"):
         make_config(image_shift=-1)
     with pytest.raises(ValueError, match="image_shift"):
         make_config(backbone="diffusion", image_shift=2)
-
-
-def test_image_shift_reaches_every_vision_stem_while_training_only(tmp_path):
     torch.manual_seed(0)
     cfg = make_config(image_encoder="small_conv", image_shift=4)
     policy = EgoBridgePolicy(cfg)

@@ -94,12 +94,12 @@ class EgoBridgeConfig(PreTrainedConfig):
             trunk, ``policy.small_conv``); for both backbones.
         pretrained_backbone_weights: a local ResNet-18 state-dict file; None = random init (nothing
             is ever downloaded).
-        image_shift: while training, shift every camera frame by up to this many pixels in x and y
-            (replicate padding, one random offset per frame; ``policy.random_shift``); 0 = off. The
-            diffusion backbone has LeRobot's random crop instead (``crop_shape``).
         action_layout: "arms" = per-arm [xyz, euler, gripper] blocks of 7 (robot loss SmoothL1 xyz +
             SmoothL1 gripper + 0.5 MSE euler); "plain" = SmoothL1 on every dim; "auto" = "arms"
             when the action size is a multiple of 7.
+        image_shift: while training, shift every camera frame by up to this many pixels in x and y
+            (replicate padding, one random offset per frame; ``policy.random_shift``); 0 = off. The
+            diffusion backbone has LeRobot's random crop instead (``crop_shape``).
     Model (diffusion backbone, appendix "Sim PushT"): LeRobot's own DiffusionModel; z is its global
         conditioning (image features || state). image_encoder "resnet" is LeRobot's encoder on
         ``vision_backbone``, "small_conv" puts the CPU-sized trunk under the same keypoint pool.

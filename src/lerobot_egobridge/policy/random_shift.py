@@ -1,11 +1,12 @@
 """Random shift of training images (pad, then crop back at a random offset), the transformer backbone's
 ``image_shift`` option.
 
-A policy cloned from a few dozen demos sees each camera view from the demos' exact poses; in closed loop
-the arms drift a little and the frames drift with them, which a small trunk has never seen. Shifting
-every training frame by a few pixels (replicate padding, one offset per image, as DrQ does) teaches the
-trunk that such frames mean the same thing. Acting is never shifted: the module is the identity in eval
-mode, and it runs in the model, so the frame cache (which refuses random dataset transforms) keeps working.
+A policy cloned from a few dozen demos sees each camera view only from the demos' exact poses; in closed
+loop the arms drift a little and the frames with them. Shifting every training frame by a few pixels
+(replicate padding, one offset per image, as DrQ does) is the usual remedy for such small-data image
+overfitting; whether it helps here is measured in docs/benchmarks.md. Acting is never shifted: the module
+is the identity in eval mode, and it runs in the model, so the frame cache (which refuses random dataset
+transforms) keeps working.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ class RandomShift(nn.Module):
     def __init__(self, pixels: int):
         super().__init__()
         if pixels < 0:
-            raise ValueError(f"image_shift is a number of pixels >= 0, got {pixels}")
+            raise ValueError(f"the shift is a number of pixels >= 0, got {pixels}")
         self.pixels = pixels
 
     def forward(self, images: Tensor) -> Tensor:
@@ -34,4 +35,4 @@ class RandomShift(nn.Module):
         rows = (torch.arange(h, device=images.device).view(1, h, 1) + dy).expand(b, h, w)
         cols = (torch.arange(w, device=images.device).view(1, 1, w) + dx).expand(b, h, w)
         batch = torch.arange(b, device=images.device).view(b, 1, 1).expand(b, h, w)
-        return padded.permute(0, 2, 3, 1)[batch, rows, cols].permute(0, 3, 1, 2)
+        return padded.permute(0, 2, 3, 1)[batch, rows, cols].permute(0, 3, 1, 2).contiguous()

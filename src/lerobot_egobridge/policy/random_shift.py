@@ -31,8 +31,5 @@ class RandomShift(nn.Module):
         b, _, h, w = images.shape
         p = self.pixels
         padded = F.pad(images, (p, p, p, p), mode="replicate")
-        dy, dx = torch.randint(0, 2 * p + 1, (2, b, 1, 1), device=images.device)
-        rows = (torch.arange(h, device=images.device).view(1, h, 1) + dy).expand(b, h, w)
-        cols = (torch.arange(w, device=images.device).view(1, 1, w) + dx).expand(b, h, w)
-        batch = torch.arange(b, device=images.device).view(b, 1, 1).expand(b, h, w)
-        return padded.permute(0, 2, 3, 1)[batch, rows, cols].permute(0, 3, 1, 2).contiguous()
+        offsets = torch.randint(0, 2 * p + 1, (b, 2)).tolist()  # (dy, dx) per image
+        return torch.stack([padded[i, :, dy : dy + h, dx : dx + w] for i, (dy, dx) in enumerate(offsets)])

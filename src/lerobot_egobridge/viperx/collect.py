@@ -21,7 +21,6 @@ the arms off the expert's path while recording (``experts.Perturbation``); the d
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +61,17 @@ def collect(
     """Write ``episodes`` successful expert episodes; returns how many seeds were tried."""
     if task != "quadrants" and tuple(quadrants) != (0, 1, 2, 3):
         raise EgoBridgeError(f"--quadrants: only the quadrants task has quadrants (task is {task})")
-    if not (math.isfinite(perturb_std) and perturb_std >= 0):
-        raise EgoBridgeError(f"--perturb-std must be a finite number >= 0 (metres), got {perturb_std}")
-    if perturb_std > 0 and embodiment != "robot":
+    from lerobot_egobridge.viperx.experts import Perturbation, run_expert_episode
+
+    try:  # Perturbation owns the rule for its std
+        perturb = Perturbation(std=perturb_std) if perturb_std != 0 else None
+    except ValueError:
+        raise EgoBridgeError(f"--perturb-std must be a finite number >= 0 (metres), got {perturb_std}") from None
+    if perturb is not None and embodiment != "robot":
         raise EgoBridgeError("--perturb-std: only robot demos are perturbed (human demos vary by their own style)")
     from tqdm import tqdm
 
     from lerobot_egobridge.viperx.env import ViperXEnv
-    from lerobot_egobridge.viperx.experts import Perturbation, run_expert_episode
-
-    perturb = Perturbation(std=perturb_std) if perturb_std > 0 else None
 
     env = ViperXEnv(
         task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height, observation_width=width

@@ -5,7 +5,8 @@ evaluates each checkpoint in the robot's seen quadrants 0-2 on the first ``--see
 (success = ``info["is_success"]`` at any step, 95% Wilson intervals). This is what sizes the quadrant
 study's ``cpu`` scale. Writes ``curve.json``, ``curve.md`` and ``curve.png`` under ``--out``; a rerun
 skips a finished training run and finished evaluations, trains an interrupted run anew, and refuses a folder
-made with other arguments (``settings.json``).
+made with other arguments (``settings.json``). ``--act-arg`` evaluates the same checkpoints with an acting
+setting changed (e.g. ACT's temporal ensembling); its reports and curve files carry the setting in their names.
 
     MUJOCO_GL=osmesa OMP_NUM_THREADS=1 python benchmarks/viperx_learning_curve.py --data outputs/vcurve/robot \\
         --episodes 60 --out outputs/vcurve/run --steps 3000 --every 1000 --seeds 30
@@ -24,7 +25,7 @@ BIN = Path(sys.executable).parent
 SEEN = (0, 1, 2)
 
 
-def watch(ckpt: Path, env_cfg, n: int, report: Path) -> dict:
+def watch(ckpt: Path, env_cfg, n: int, report: Path, act: dict) -> dict:
     """Roll a checkpoint out on the first ``n`` protocol seeds, one episode at a time, and count what the arms
     did: which gripper closed, whether the cube left the table, and whether only the arm on the target
     quadrant's side closed (the expert picks with the left arm for quadrants 0 and 2, the right for 1 and 3)."""
@@ -38,7 +39,7 @@ def watch(ckpt: Path, env_cfg, n: int, report: Path) -> dict:
     from lerobot_egobridge.datasets.atomic import write_json
     from lerobot_egobridge.evaluation import load_checkpoint, protocol_seeds
 
-    policy, policy_cfg, pre, post = load_checkpoint(str(ckpt), env_cfg=env_cfg)
+    policy, policy_cfg, pre, post = load_checkpoint(str(ckpt), env_cfg=env_cfg, policy_overrides=act)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
     vec = env_cfg.create_envs(n_envs=1, use_async_envs=False)[env_cfg.type][0]
     episodes = []
@@ -96,7 +97,16 @@ def main() -> None:
                         help="also roll out this many episodes per checkpoint and record what the arms did (watch_*.json)")
     parser.add_argument("--train-arg", action="append", default=[],
                         help="an extra lerobot-train argument, e.g. --train-arg=--policy.chunk_size=16 (repeatable)")
+    parser.add_argument("--act-arg", action="append", default=[],
+                        help="evaluate the checkpoints with this policy field changed, FIELD=JSON, e.g. "
+                             "--act-arg=n_action_steps=1 --act-arg=temporal_ensemble_coeff=0.01 (repeatable; "
+                             "reports and curve files get a suffix, so one training serves several)")
     args = parser.parse_args()
+    try:
+        act = {k: json.loads(v) for k, v in (a.split("=", 1) for a in args.act_arg)}
+    except ValueError:
+        sys.exit(f"--act-arg takes FIELD=JSON (e.g. n_action_steps=1), got {args.act_arg}")
+    tag = "".join(f"__{k}={v}" for k, v in act.items())
     os.environ.setdefault("MUJOCO_GL", "osmesa")
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -111,7 +121,7 @@ def main() -> None:
     from lerobot_egobridge.errors import EgoBridgeError
     from lerobot_egobridge.presets import preset_path
 
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "episodes", "watch")}
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "episodes", "watch", "act_arg")}
     run_dir = args.out / "train"
     cmd = [str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}", "--dataset.repo_id=local/viperx_robot",
            f"--dataset.root={args.data}", "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
@@ -131,23 +141,23 @@ def main() -> None:
                                        observation_width=args.width, episode_length=args.episode_length)  # fmt: skip
     curve = []
     for step in range(args.every, args.steps + 1, args.every):
-        report = args.out / f"eval_{step:06d}.json"
+        report = args.out / f"eval_{step:06d}{tag}.json"
         if not report.is_file():
             ckpt = run_dir / "checkpoints" / f"{step:06d}" / "pretrained_model"
-            result = evaluate_policy(str(ckpt), env_cfg, seeds)
+            result = evaluate_policy(str(ckpt), env_cfg, seeds, policy_overrides=act)
             wins = int(sum(result.successes_95))
             write_json(report, {"success_rate": wins / len(seeds), "successes": wins, "n": len(seeds),
                                 "success_rate_ci": wilson_interval(wins, len(seeds))})  # fmt: skip
         row = {"step": step, **json.loads(report.read_text())}
         if args.watch:
             row["watch"] = watch(run_dir / "checkpoints" / f"{step:06d}" / "pretrained_model", env_cfg, args.watch,
-                                 args.out / f"watch_{step:06d}.json")  # fmt: skip
+                                 args.out / f"watch_{step:06d}{tag}.json", act)  # fmt: skip
         curve.append(row)
-    result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data), "batch_size": args.batch_size,
+    result = {"preset": args.preset, "train_args": args.train_arg, "act_args": act, "data": str(args.data), "batch_size": args.batch_size,
               "seeds": args.seeds, "quadrants": list(SEEN),
               "training": json.loads((args.out / "train_time.json").read_text()),
               "curve": curve}  # fmt: skip
-    write_json(args.out / "curve.json", result)
+    write_json(args.out / f"curve{tag}.json", result)
     if args.watch:
         lines_w = ["", f"What the arms did ({args.watch} episodes per checkpoint): episodes where each gripper closed "
                    "(command < 0.5), where the cube was lifted > 2 cm, and where only the arm on the target quadrant's "
@@ -157,7 +167,7 @@ def main() -> None:
             w = row["watch"]
             lines_w.append(f"| {row['step']} | {w['left_closed']} | {w['right_closed']} | {w['lifted']} | "
                            f"{w['side_arm_only']} |")
-    lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
+    lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, acting {act or 'as trained'}, batch {args.batch_size}, seen quadrants 0-2, {args.seeds} protocol "
              "seeds (SR: 95% Wilson)", "", "| step | SR | successes / n |", "|---|---|---|"]  # fmt: skip
     for row in curve:
         lo, hi = row["success_rate_ci"]
@@ -165,13 +175,13 @@ def main() -> None:
                      f"{row['successes']} / {row['n']} |")  # fmt: skip
     if args.watch:
         lines += lines_w
-    (args.out / "curve.md").write_text("\n".join(lines) + "\n")
+    (args.out / f"curve{tag}.md").write_text("\n".join(lines) + "\n")
 
     from curve_plot import plot_curve  # benchmarks/ is on sys.path when a script of it runs
 
     plot_curve(curve, "success_rate", "Target Only, seen quadrants 0-2", "success rate",
-               [(0.5, "issue 10's bar (50%)", {"color": "black", "ls": "--", "lw": 0.8})], args.out / "curve.png")
-    print((args.out / "curve.md").read_text())
+               [(0.5, "issue 10's bar (50%)", {"color": "black", "ls": "--", "lw": 0.8})], args.out / f"curve{tag}.png")
+    print((args.out / f"curve{tag}.md").read_text())
 
 
 if __name__ == "__main__":

@@ -92,15 +92,21 @@ class ProtocolResult:
         return {**self.summary(), "episodes": asdict(self)}
 
 
-def load_checkpoint(policy_path: str, device: str = "cpu", *, env_cfg=None, ds_meta=None):
+def load_checkpoint(policy_path: str, device: str = "cpu", *, env_cfg=None, ds_meta=None, policy_overrides=None):
     """A LeRobot checkpoint as lerobot-eval builds it: (policy in eval mode, its config, pre-, post-processor).
 
     Features come from ``env_cfg`` (rollouts) or ``ds_meta`` (offline scoring on a dataset).
+    ``policy_overrides`` sets config fields before the policy is built, as ``--policy.<field>=`` does
+    for lerobot-eval (acting settings such as ``n_action_steps``), and checks them as the config does.
     """
+    import dataclasses
+
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import make_policy, make_pre_post_processors
 
     policy_cfg = PreTrainedConfig.from_pretrained(policy_path)
+    if policy_overrides:
+        policy_cfg = dataclasses.replace(policy_cfg, **policy_overrides)
     policy_cfg.pretrained_path = policy_path
     policy_cfg.device = device
     policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg, ds_meta=ds_meta)
@@ -119,14 +125,18 @@ def evaluate_policy(
     seeds: Sequence[int],
     batch_size: int = 10,
     device: str = "cpu",
+    policy_overrides: dict | None = None,
 ) -> ProtocolResult:
-    """Evaluate a LeRobot checkpoint on the protocol seeds with lerobot-eval's own rollout."""
+    """Evaluate a LeRobot checkpoint on the protocol seeds with lerobot-eval's own rollout
+    (``policy_overrides``: as for ``load_checkpoint``)."""
     import torch
     from lerobot.envs.factory import make_env_pre_post_processors
     from lerobot.scripts.lerobot_eval import rollout
     from tqdm import tqdm
 
-    policy, policy_cfg, preprocessor, postprocessor = load_checkpoint(policy_path, device, env_cfg=env_cfg)
+    policy, policy_cfg, preprocessor, postprocessor = load_checkpoint(
+        policy_path, device, env_cfg=env_cfg, policy_overrides=policy_overrides
+    )
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
     seeds = [int(s) for s in seeds]
     batch_size = max(1, min(batch_size, len(seeds)))

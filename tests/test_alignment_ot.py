@@ -92,6 +92,21 @@ def test_sinkhorn_deterministic_without_autograd_and_shift_invariant() -> None:
         sinkhorn_plan(torch.tensor([[0.0, float("nan")]]), 0.1)
 
 
+def test_sinkhorn_plan_is_unchanged_when_its_scalings_are_absorbed_at_every_check(monkeypatch) -> None:
+    """The exp-domain iterations move u, v into the potentials when they drift; doing so at
+    every convergence check (the stabilisation at its most eager) must give the same plan."""
+    import lerobot_egobridge.alignment.sinkhorn as sinkhorn
+
+    gen = torch.Generator().manual_seed(9)
+    cost = sq_dist(torch.randn(16, 5, generator=gen, dtype=torch.float64), torch.randn(12, 5, generator=gen, dtype=torch.float64))
+    eps = 1e-3 * float(cost.max())
+    usual = sinkhorn_plan(cost, eps, tol=1e-12)
+    monkeypatch.setattr(sinkhorn, "_ABSORB_AT", 0.0)
+    eager = sinkhorn_plan(cost, eps, tol=1e-12)
+    torch.testing.assert_close(eager, usual, rtol=1e-9, atol=1e-12)
+    torch.testing.assert_close(eager.sum(1), torch.full((16,), 1 / 16, dtype=torch.float64), rtol=0, atol=1e-12)
+
+
 def test_envelope_gradient_of_entropic_value_is_plan() -> None:
     """d/dC of min_T <T,C> - eps H(T) is T*: why the loss holds the plan constant."""
     gen = torch.Generator().manual_seed(10)

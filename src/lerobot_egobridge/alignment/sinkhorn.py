@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -17,8 +18,10 @@ from torch import Tensor
 # iterations; the potentials carry over, so the last stage starts near its solution.
 _ANNEAL_FACTOR = 0.5
 _ITERS_PER_STAGE = 5
-# Convergence checks move a scalar to the host; on a GPU every check is a sync.
+# Iterations between convergence checks (each costs about one iteration).
 _CHECK_EVERY = 10
+# |log u| or |log v| past this moves the scalings into the potentials (exp(50) ~ 5e21).
+_ABSORB_AT = 50.0
 
 
 def blur_to_epsilon(blur: float) -> float:
@@ -33,17 +36,23 @@ def blur_to_epsilon(blur: float) -> float:
     return 2.0 * blur * blur
 
 
-def _row_update(neg_cost: Tensor, beta: Tensor, log_a: Tensor) -> Tensor:
+def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
+    top = x.max(axis=axis, keepdims=True)
+    top[~np.isfinite(top)] = 0.0
+    return np.log(np.exp(x - top).sum(axis=axis)) + top.squeeze(axis)
+
+
+def _row_update(neg_cost: np.ndarray, beta: np.ndarray, log_a: np.ndarray) -> np.ndarray:
     """Scaled row potential alpha making the plan's rows sum to a (given beta)."""
-    return log_a - torch.logsumexp(neg_cost + beta.unsqueeze(0), dim=1)
+    return log_a - _logsumexp(neg_cost + beta[None, :], axis=1)
 
 
-def _col_update(neg_cost: Tensor, alpha: Tensor, log_b: Tensor) -> Tensor:
+def _col_update(neg_cost: np.ndarray, alpha: np.ndarray, log_b: np.ndarray) -> np.ndarray:
     """Scaled column potential beta making the plan's columns sum to b (given alpha)."""
-    return log_b - torch.logsumexp(neg_cost + alpha.unsqueeze(1), dim=0)
+    return log_b - _logsumexp(neg_cost + alpha[:, None], axis=0)
 
 
-def _round_to_marginals(plan: Tensor, a: Tensor, b: Tensor) -> Tensor:
+def _round_to_marginals(plan: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Nearest-feasible correction of an almost-converged plan (Altschuler et al. 2017).
 
     Rows then columns are scaled down to at most their target mass, and the missing
@@ -51,14 +60,14 @@ def _round_to_marginals(plan: Tensor, a: Tensor, b: Tensor) -> Tensor:
     exactly (to rounding) and differs from the input by at most twice its L1 marginal
     error. It only matters when ``max_iter`` stops Sinkhorn before ``tol``.
     """
-    plan = plan * (a / plan.sum(1)).clamp(max=1.0).unsqueeze(1)
-    plan = plan * (b / plan.sum(0)).clamp(max=1.0).unsqueeze(0)
+    plan = plan * np.minimum(a / plan.sum(1), 1.0)[:, None]
+    plan = plan * np.minimum(b / plan.sum(0), 1.0)[None, :]
     row_gap = a - plan.sum(1)
     col_gap = b - plan.sum(0)
     missing = row_gap.sum()
-    if float(missing) <= 0.0:
+    if missing <= 0.0:
         return plan
-    return plan + row_gap.unsqueeze(1) * col_gap.unsqueeze(0) / missing
+    return plan + row_gap[:, None] * col_gap[None, :] / missing
 
 
 @torch.no_grad()
@@ -68,34 +77,37 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
     ``epsilon`` is absolute, in the units of ``cost``. The solver anneals epsilon
     geometrically from the cost's range down to ``epsilon`` (a few warm-started
     iterations per stage), then iterates at ``epsilon`` until the row marginals are
-    within ``tol`` in L1 of uniform (checked every ``_CHECK_EVERY`` iterations, each
-    check is a device sync), or ``max_iter`` iterations pass; in the latter case the
+    within ``tol`` in L1 of uniform (checked every ``_CHECK_EVERY`` iterations), or
+    ``max_iter`` iterations pass; in the latter case the
     plan is rounded onto the marginals (:func:`_round_to_marginals`). Near-tied costs
     at epsilon below ~1e-4 of their range can need more than 1000 iterations.
 
     The n x m problem is solved in float64 whatever the cost's dtype: at
     epsilon = 1e-4 max(C) the potentials need more than float32's 7 digits to reach
-    1e-4 marginals. The plan comes back in the cost's dtype and device. Computed
+    1e-4 marginals. It is solved in NumPy on the host: a batch-sized matrix makes every
+    iteration a handful of tiny operations, where torch's per-operation overhead (or a
+    GPU's launch and sync per check) would cost ~5x more than the arithmetic. The
+    plan comes back in the cost's dtype and device. Computed
     under ``no_grad``: callers hold the plan constant (see ``joint_ot_loss``).
     """
     if cost.dim() != 2 or cost.shape[0] == 0 or cost.shape[1] == 0:
         raise ValueError(f"cost must be a non-empty (n, m) matrix, got shape {tuple(cost.shape)}")
     if epsilon <= 0:
         raise ValueError(f"epsilon must be > 0, got {epsilon}")
-    work = cost.detach().to(torch.float64)
-    if not bool(torch.isfinite(work).all()):
+    work = cost.detach().to(device="cpu", dtype=torch.float64).numpy()
+    if not np.isfinite(work).all():
         raise ValueError("cost contains NaN or inf")
     # A constant shift of C does not change the plan; starting at 0 keeps logs small.
     work = work - work.min()
     n, m = work.shape
-    log_a = torch.full((n,), -math.log(n), dtype=work.dtype, device=work.device)
-    log_b = torch.full((m,), -math.log(m), dtype=work.dtype, device=work.device)
+    log_a = np.full(n, -math.log(n))
+    log_b = np.full(m, -math.log(m))
     # Potentials f, g (cost units) carry across epsilon stages; inside a stage the
     # solver uses the scaled forms alpha = f/eps + log a, beta = g/eps + log b, so
     # that the plan is exp(alpha_i + beta_j - C_ij/eps) and an update is one add and
     # one logsumexp.
-    f = torch.zeros(n, dtype=work.dtype, device=work.device)
-    g = torch.zeros(m, dtype=work.dtype, device=work.device)
+    f = np.zeros(n)
+    g = np.zeros(m)
     stage_eps = float(work.max())
     while stage_eps > epsilon:
         neg_cost = work / -stage_eps
@@ -106,22 +118,29 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
         f, g = (alpha - log_a) * stage_eps, (beta - log_b) * stage_eps
         stage_eps *= _ANNEAL_FACTOR
 
-    neg_cost = work / -epsilon
-    alpha = f / epsilon + log_a
-    beta = _col_update(neg_cost, alpha, log_b)
-    a = log_a.exp()
+    # At epsilon the iterations run in the exp domain on the kernel of the reduced cost
+    # C_ij - f_i - g_j (Schmitzer's log-stabilisation): u, v stay near 1 while the
+    # potentials are near their solution, and are absorbed into f, g whenever they drift,
+    # so nothing over- or underflows that carries mass. An iteration is two mat-vecs.
+    a, b = np.exp(log_a), np.exp(log_b)
+    g = epsilon * (log_b - _logsumexp((f[:, None] - work) / epsilon + log_a[:, None], axis=0))
+    kernel = np.exp((f[:, None] + g[None, :] - work) / epsilon)
+    u, v = np.ones(n), np.ones(m)
     converged = False
     for it in range(1, max_iter + 1):
-        alpha_new = _row_update(neg_cost, beta, log_a)
+        kv = kernel @ v
         if it % _CHECK_EVERY == 0:
-            # Row i of plan(alpha, beta) sums to a_i exp(alpha_i - alpha_new_i).
-            err = (a * torch.expm1(alpha - alpha_new).abs()).sum()
-            if float(err) < tol:
+            if (np.abs(u * kv - a)).sum() < tol:  # row marginals of the current plan
                 converged = True
                 break
-        alpha = alpha_new
-        beta = _col_update(neg_cost, alpha, log_b)
-    plan = (neg_cost + alpha.unsqueeze(1) + beta.unsqueeze(0)).exp()
+            if max(np.abs(np.log(u)).max(), np.abs(np.log(v)).max()) > _ABSORB_AT:
+                f, g = f + epsilon * np.log(u), g + epsilon * np.log(v)
+                kernel = np.exp((f[:, None] + g[None, :] - work) / epsilon)
+                u, v = np.ones(n), np.ones(m)
+                kv = kernel @ v
+        u = a / kv
+        v = b / (kernel.T @ u)
+    plan = u[:, None] * kernel * v[None, :]
     if not converged:
-        plan = _round_to_marginals(plan, a, log_b.exp())
-    return plan.to(cost.dtype)
+        plan = _round_to_marginals(plan, a, b)
+    return torch.from_numpy(plan).to(device=cost.device, dtype=cost.dtype)

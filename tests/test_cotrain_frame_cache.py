@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
+from lerobot_egobridge.cotrain.episode_reader import episode_items
 from lerobot_egobridge.cotrain.frame_cache import CachedItems
 
 
@@ -35,3 +37,52 @@ def test_cached_items_equal_the_decoded_ones_and_are_read_once(synthetic_data):
             else:
                 assert got[key] == value
     assert counting.reads == 3  # items 0, 5, 17: each decoded once
+
+
+def assert_same_item(got: dict, want: dict, where: str) -> None:
+    assert got.keys() == want.keys(), where
+    for key, value in want.items():
+        if isinstance(value, torch.Tensor):
+            assert got[key].dtype == value.dtype and torch.equal(got[key], value), f"{where}: {key}"
+        else:
+            assert got[key] == value, f"{where}: {key}"
+
+
+@pytest.mark.parametrize("which", ["robot", "human"])
+def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synthetic_data, which):
+    """Bulk reads (one table read, one decode per episode and camera) against LeRobotDataset's own
+    __getitem__, on episodes picked out of order, with action windows that run past episode ends
+    (padding) and, for the human, uint8 frames."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_egobridge.cotrain.dataset import load_human_dataset
+
+    root = synthetic_data[which]
+    if which == "robot":
+        fps = LeRobotDataset("local/robot", root=root).meta.fps
+        dataset = LeRobotDataset("local/robot", root=root, episodes=[2, 0],
+                                 delta_timestamps={"action": [i / fps for i in range(-2, 7)]})  # fmt: skip
+    else:
+        dataset = load_human_dataset("local/human", str(root), episodes=[1, 2], chunk_size=9, video_backend=None,
+                                     tolerance_s=1e-4)  # fmt: skip
+    assert dataset.meta.video_keys and dataset.num_episodes == 2
+    items = list(episode_items(dataset))
+    assert [i for i, _ in items] == list(range(len(dataset)))
+    for i, item in items:
+        assert_same_item(item, dataset[i], f"{which} item {i}")
+    assert any(item["action_is_pad"].any() for _, item in items)  # windows reached past an episode's end
+
+
+def test_fill_reads_everything_once_in_bulk_or_item_by_item(synthetic_data):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    robot = LeRobotDataset("local/robot", root=synthetic_data["robot"])
+    counting = _Counting(robot)  # not a LeRobotDataset: the bulk reader declines, fill reads item by item
+    assert episode_items(counting) is None
+    cached = CachedItems(counting, list(robot.meta.camera_keys)).fill()
+    assert counting.reads == len(robot)
+    bulk = CachedItems(robot, list(robot.meta.camera_keys)).fill()
+    for i in range(len(robot)):
+        assert_same_item(cached[i], robot[i], f"item {i}")
+        assert_same_item(bulk[i], robot[i], f"bulk item {i}")
+    assert counting.reads == len(robot)  # cached reads never reach the dataset again

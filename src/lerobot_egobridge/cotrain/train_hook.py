@@ -70,7 +70,7 @@ def _datasets_hook(original):
 
             _check_cacheable(cfg)
             train, evaluation = original(cfg)  # target-only egobridge with its frames cached
-            return CachedItems(train, list(train.meta.camera_keys)), evaluation
+            return CachedItems(train, list(train.meta.camera_keys)).fill(f"caching {cfg.dataset.repo_id}"), evaluation
         if lerobot.__version__ != SUPPORTED_LEROBOT:
             raise RuntimeError(
                 f"lerobot-egobridge co-training supports lerobot=={SUPPORTED_LEROBOT}, found {lerobot.__version__}"
@@ -95,8 +95,8 @@ def _datasets_hook(original):
             from lerobot_egobridge.cotrain.frame_cache import CachedItems
 
             _check_cacheable(cfg)
-            robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys))
-            human = CachedItems(human, list(human.meta.camera_keys))
+            robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys)).fill(f"caching {cfg.dataset.repo_id}")
+            human = CachedItems(human, list(human.meta.camera_keys)).fill(f"caching {human.repo_id}")
         try:
             ego = pick_ego_camera(list(robot_train.meta.camera_keys), policy.ego_camera)
         except ValueError as err:

@@ -1,0 +1,84 @@
+"""Every item of a LeRobotDataset, read episode by episode instead of item by item.
+
+LeRobotDataset builds one item at a time: a row lookup plus an Arrow window query per action key
+(~17 ms on this project's 2-core machine) and a seek-and-decode per camera (~3 ms each). Filling
+the frame cache that way is the first epoch of a CPU run, ~10 of its ~35 minutes. Here the table
+is read once and each episode's video decoded once per camera, giving the same items (tested equal
+to ``dataset[i]``, key by key) for a fraction of the cost. It follows the item recipe of lerobot
+0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, frames at the
+window's timestamps, the task string) and declines, returning None, what it does not cover: image
+transforms (the cache refuses them anyway) and depth video; callers then read item by item.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import torch
+
+
+def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
+    """(index, item) for every item of ``dataset`` in index order, or None when it is not a plain
+    LeRobotDataset this reader reproduces."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if type(dataset) is not LeRobotDataset:
+        return None
+    reader = dataset._ensure_reader()
+    if reader.hf_dataset is None:
+        reader.load_and_activate()
+    meta = reader._meta
+    if reader._image_transforms is not None or meta.depth_keys:
+        return None
+    return _items(reader, meta)
+
+
+def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
+    from lerobot.datasets.video_utils import decode_video_frames
+
+    table = reader.hf_dataset
+    episode = torch.stack(table.select_columns(["episode_index"])[:]["episode_index"]).tolist()
+    to_relative = reader._absolute_to_relative_idx
+    relative = (lambda idx: idx) if to_relative is None else to_relative.__getitem__
+    deltas = reader.delta_indices or {}
+    start, n = 0, len(table)
+    while start < n:  # one episode's rows are contiguous, and every window stays inside its episode
+        ep_idx, stop = episode[start], start
+        while stop < n and episode[stop] == ep_idx:
+            stop += 1
+        ep = meta.episodes[ep_idx]
+        ep_from, ep_to = ep["dataset_from_index"], ep["dataset_to_index"]
+        rows = table[start:stop]  # {column: list of per-row tensors}
+        stacked = {key: torch.stack(rows[key]) for key in deltas if key in rows}
+        timestamps = torch.stack(rows["timestamp"])
+        items = []
+        for i, absolute in enumerate(torch.stack(rows["index"]).tolist()):
+            item = {key: rows[key][i] for key in rows}
+            windows: dict[str, list[int]] = {}
+            for key, key_deltas in deltas.items():
+                wanted = [absolute + d for d in key_deltas]
+                windows[key] = [relative(max(ep_from, min(ep_to - 1, a))) - start for a in wanted]
+                item[f"{key}_is_pad"] = torch.BoolTensor([(a < ep_from) | (a >= ep_to) for a in wanted])
+                if key in stacked:
+                    item[key] = stacked[key][windows[key]]
+            items.append((item, windows))
+        for key in meta.video_keys:
+            # The timestamps each item shows, decoded once per episode, then handed out.
+            shown = [timestamps[w[key]].tolist() if key in w else [float(timestamps[i])] for i, (_, w) in enumerate(items)]
+            wanted = sorted({t for ts in shown for t in ts})
+            offset = ep[f"videos/{key}/from_timestamp"]
+            frames = decode_video_frames(
+                reader.root / meta.get_video_file_path(ep_idx, key),
+                [offset + t for t in wanted],
+                reader._tolerance_s,
+                reader._video_backend,
+                return_uint8=reader._return_uint8,
+            )
+            position = {t: j for j, t in enumerate(wanted)}
+            for (item, _), ts in zip(items, shown, strict=True):
+                item[key] = frames[[position[t] for t in ts]].squeeze(0)
+        for i, (item, _) in enumerate(items):
+            item["task"] = meta.tasks.iloc[item["task_index"].item()].name
+            yield start + i, item
+        start = stop

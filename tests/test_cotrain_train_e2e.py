@@ -83,6 +83,18 @@ def test_checkpoint_reloads_with_per_embodiment_normalisation_and_acts(synthetic
     std = torch.as_tensor(robot.meta.stats["action"]["std"])
     assert ((actions[0][0] - mean).abs() / (std + 1e-6)).max() < 50
 
+    # acting settings change on a trained checkpoint, as --policy.<field>= does for lerobot-eval, and are checked
+    from lerobot_egobridge.evaluation import load_checkpoint
+
+    ensembling = {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01}
+    acting, acting_cfg, acting_pre, acting_post = load_checkpoint(str(ckpt), ds_meta=robot.meta, policy_overrides=ensembling)
+    assert (acting_cfg.n_action_steps, acting_cfg.temporal_ensemble_coeff) == (1, 0.01) and acting._ensemble is not None
+    acting.reset()
+    chunk = acting.predict_action_chunk(acting_pre(dict(obs)))
+    torch.testing.assert_close(acting_post(acting.select_action(acting_pre(dict(obs)))), acting_post(chunk[:, 0]))
+    with pytest.raises(ValueError, match="n_action_steps=1"):
+        load_checkpoint(str(ckpt), ds_meta=robot.meta, policy_overrides={"temporal_ensemble_coeff": 0.01})
+
     # --resume picks the co-training up where it stopped (data order included)
     resumed = run_cli(["lerobot-train", f"--config_path={ckpt / 'train_config.json'}", "--resume=true", "--steps=3"])
     output = resumed.stdout + resumed.stderr

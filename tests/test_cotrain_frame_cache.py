@@ -48,24 +48,31 @@ def assert_same_item(got: dict, want: dict, where: str) -> None:
             assert got[key] == value, f"{where}: {key}"
 
 
-@pytest.mark.parametrize("which", ["robot", "human"])
-def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synthetic_data, which):
+@pytest.mark.parametrize(
+    ("which", "episodes", "backend"),
+    [("robot", None, "pyav"), ("robot", [2, 0], "torchcodec"), ("robot", [2, 0], "pyav"), ("human", [1, 2], None)],
+)
+def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synthetic_data, which, episodes, backend):
     """Bulk reads (one table read, one decode per episode and camera) against LeRobotDataset's own
-    __getitem__, on episodes picked out of order, with action windows that run past episode ends
-    (padding) and, for the human, uint8 frames."""
+    __getitem__: the whole dataset and episodes picked out of order, both video decoders, action windows
+    that run past episode ends (padding) and, for the human, uint8 frames."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot.utils.import_utils import get_safe_default_video_backend
 
     from lerobot_egobridge.cotrain.dataset import load_human_dataset
 
+    if backend == "torchcodec" and get_safe_default_video_backend() != "torchcodec":
+        pytest.skip("torchcodec cannot load here (FFmpeg's shared libraries; ./dev.sh setup installs them)")
     root = synthetic_data[which]
     if which == "robot":
         fps = LeRobotDataset("local/robot", root=root).meta.fps
-        dataset = LeRobotDataset("local/robot", root=root, episodes=[2, 0],
+        dataset = LeRobotDataset("local/robot", root=root, episodes=episodes, video_backend=backend,
                                  delta_timestamps={"action": [i / fps for i in range(-2, 7)]})  # fmt: skip
     else:
-        dataset = load_human_dataset("local/human", str(root), episodes=[1, 2], chunk_size=9, video_backend=None,
+        dataset = load_human_dataset("local/human", str(root), episodes=episodes, chunk_size=9, video_backend=backend,
                                      tolerance_s=1e-4)  # fmt: skip
-    assert dataset.meta.video_keys and dataset.num_episodes == 2
+    assert dataset.meta.video_keys and dataset.num_episodes == (len(episodes) if episodes else dataset.meta.total_episodes)
     items = list(episode_items(dataset))
     assert [i for i, _ in items] == list(range(len(dataset)))
     for i, item in items:
@@ -73,7 +80,16 @@ def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synth
     assert any(item["action_is_pad"].any() for _, item in items)  # windows reached past an episode's end
 
 
-def test_fill_reads_everything_once_in_bulk_or_item_by_item(synthetic_data):
+def test_episode_reader_declines_what_it_does_not_reproduce(synthetic_data):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = synthetic_data["robot"]
+    meta = LeRobotDataset("local/robot", root=root).meta
+    frames = LeRobotDataset("local/robot", root=root, delta_timestamps={meta.video_keys[0]: [-1 / meta.fps, 0.0]})
+    assert episode_items(frames) is None  # windows of frames: item by item
+
+
+def test_fill_reads_everything_once_in_bulk_or_item_by_item(synthetic_data, monkeypatch):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     robot = LeRobotDataset("local/robot", root=synthetic_data["robot"])
@@ -81,7 +97,11 @@ def test_fill_reads_everything_once_in_bulk_or_item_by_item(synthetic_data):
     assert episode_items(counting) is None
     cached = CachedItems(counting, list(robot.meta.camera_keys)).fill()
     assert counting.reads == len(robot)
+    one_by_one = []
+    monkeypatch.setattr(LeRobotDataset, "__getitem__", lambda self, i: one_by_one.append(i))
     bulk = CachedItems(robot, list(robot.meta.camera_keys)).fill()
+    assert one_by_one == []  # a LeRobotDataset is filled in bulk, never item by item
+    monkeypatch.undo()
     for i in range(len(robot)):
         assert_same_item(cached[i], robot[i], f"item {i}")
         assert_same_item(bulk[i], robot[i], f"bulk item {i}")

@@ -12,7 +12,6 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot_egobridge.policy.bc_loss import human_bc_loss, robot_bc_loss
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
 from lerobot_egobridge.policy.modeling_egobridge import EgoBridgePolicy
-from lerobot_egobridge.policy.temporal_ensemble import TemporalEnsemble
 
 TINY = dict(
     chunk_size=6, n_action_steps=4, d_model=16, d_proj=16, stem_heads=2, attn_head_dim=8, n_stem_queries=2,
@@ -177,38 +176,27 @@ def ensembled_by_hand(chunks: list[torch.Tensor], coeff: float) -> list[torch.Te
     return out
 
 
-@pytest.mark.parametrize("coeff", [0.0, 0.01, 0.5])
-def test_temporal_ensemble_is_acts_weighted_mean_of_every_prediction_for_the_step(coeff):
-    g = torch.Generator().manual_seed(1)
-    chunks = [torch.randn(3, 5, 2, generator=g) for _ in range(12)]  # longer than k: old chunks drop out
-    ens = TemporalEnsemble(coeff, chunk_size=5)
-    got = [ens(c) for c in chunks]
-    for a, b in zip(got, ensembled_by_hand(chunks, coeff), strict=True):
-        torch.testing.assert_close(a, b)
-    ens.reset()
-    torch.testing.assert_close(ens(chunks[7]), chunks[7][:, 0])  # a new episode starts from nothing
-
-
-def test_policy_acts_with_the_temporal_ensemble_after_reload_and_checks_its_settings(tmp_path):
+@pytest.mark.parametrize("coeff", [0.0, 0.5])
+def test_policy_acts_with_the_temporal_ensemble_after_reload_and_checks_its_settings(tmp_path, coeff):
     torch.manual_seed(0)
-    cfg = make_config(n_action_steps=1, temporal_ensemble_coeff=0.01)
+    cfg = make_config(n_action_steps=1, temporal_ensemble_coeff=coeff)
     policy = EgoBridgePolicy(cfg).eval()
     policy.save_pretrained(tmp_path)
     loaded = EgoBridgePolicy.from_pretrained(tmp_path).eval()
-    assert loaded.config.temporal_ensemble_coeff == 0.01
+    assert loaded.config.temporal_ensemble_coeff == coeff
     observations = [
         {k: v for k, v in make_batch(cfg, b=2, human=False, seed=s).items() if k.startswith("observation")}
-        for s in range(8)
+        for s in range(8)  # more steps than the chunk (6): old chunks drop out
     ]
     chunks = [policy.predict_action_chunk(o) for o in observations]
     loaded.reset()
     actions = [loaded.select_action(o) for o in observations]
-    for a, b in zip(actions, ensembled_by_hand(chunks, 0.01), strict=True):
+    for a, b in zip(actions, ensembled_by_hand(chunks, coeff), strict=True):
         torch.testing.assert_close(a, b)
+    loaded.reset()  # a new episode starts from nothing
+    torch.testing.assert_close(loaded.select_action(observations[5]), chunks[5][:, 0])
     with pytest.raises(ValueError, match="n_action_steps=1"):
-        make_config(n_action_steps=4, temporal_ensemble_coeff=0.01)
-    with pytest.raises(ValueError, match="temporal_ensemble_coeff"):
-        make_config(n_action_steps=1, temporal_ensemble_coeff=-0.1)
+        make_config(n_action_steps=4, temporal_ensemble_coeff=coeff)
 
 
 def test_save_and_reload_round_trip_keeps_human_stems_and_outputs(tmp_path):

@@ -24,8 +24,8 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
 paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not been run end to
-end. Target Only at these sizes succeeds in 14 of 50 seen-quadrant episodes (28% [17, 42]) at the end
-of 4000 steps (23/50 and, with a second seed, 34/50 at the end of two 8000-step runs), after three
+end. Target Only at these sizes succeeds in 14 and, repeated, 21 of 50 seen-quadrant episodes (28% [17, 42],
+42% [29, 56]) at the end of 4000 steps (23/50 and, with a second seed, 34/50 at the end of two 8000-step runs), after three
 input fixes (demo video that matches the renders; a std floor for small state dimensions; state
 dimensions the expert holds still frozen); a co-trained step costs 2.5x a Target Only step (docs/benchmarks.md, "ViperX learning
 curve", "ViperX training step").

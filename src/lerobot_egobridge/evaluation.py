@@ -12,7 +12,7 @@ Mean Reward = mean of those maxima; SR = share of episodes whose max reward > 0.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -92,21 +92,22 @@ class ProtocolResult:
         return {**self.summary(), "episodes": asdict(self)}
 
 
-def load_checkpoint(policy_path: str, device: str = "cpu", *, env_cfg=None, ds_meta=None, policy_overrides=None):
+def load_checkpoint(
+    policy_path: str, device: str = "cpu", *, env_cfg=None, ds_meta=None, policy_overrides: dict | None = None
+):
     """A LeRobot checkpoint as lerobot-eval builds it: (policy in eval mode, its config, pre-, post-processor).
 
     Features come from ``env_cfg`` (rollouts) or ``ds_meta`` (offline scoring on a dataset).
     ``policy_overrides`` sets config fields before the policy is built, as ``--policy.<field>=`` does
-    for lerobot-eval (acting settings such as ``n_action_steps``), and checks them as the config does.
+    for lerobot-eval (acting settings such as ``n_action_steps``), and checks them as the config does
+    (values are taken as given: no string parsing, unlike draccus).
     """
-    import dataclasses
-
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import make_policy, make_pre_post_processors
 
     policy_cfg = PreTrainedConfig.from_pretrained(policy_path)
     if policy_overrides:
-        policy_cfg = dataclasses.replace(policy_cfg, **policy_overrides)
+        policy_cfg = replace(policy_cfg, **policy_overrides)
     policy_cfg.pretrained_path = policy_path
     policy_cfg.device = device
     policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg, ds_meta=ds_meta)

@@ -2,8 +2,9 @@
 
 EgoBridge needs the plan of a *precomputed, shaped* cost matrix C~ (the DTW-discounted
 latent distances), which point-cloud OT libraries do not take, so the solver works on
-a cost matrix directly. It runs in the log domain with epsilon-scaling so that the
-small regularisations of the paper (GeomLoss blur 0.01-0.05) stay finite and converge.
+a cost matrix directly. It anneals epsilon in the log domain, then iterates at the final
+epsilon in the exp domain on a kernel stabilised by the potentials, so that the small
+regularisations of the paper (GeomLoss blur 0.01-0.05) stay finite and converge.
 """
 
 from __future__ import annotations
@@ -119,9 +120,10 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
         stage_eps *= _ANNEAL_FACTOR
 
     # At epsilon the iterations run in the exp domain on the kernel of the reduced cost
-    # C_ij - f_i - g_j (Schmitzer's log-stabilisation): u, v stay near 1 while the
-    # potentials are near their solution, and are absorbed into f, g whenever they drift,
-    # so nothing over- or underflows that carries mass. An iteration is two mat-vecs.
+    # C_ij - f_i - g_j (Schmitzer's log-stabilisation): the scalings u, v stay moderate while
+    # the potentials are near their solution, and are absorbed into f, g when a convergence
+    # check finds them large, so nothing over- or underflows that carries mass. An iteration
+    # is two mat-vecs.
     a, b = np.exp(log_a), np.exp(log_b)
     g = epsilon * (log_b - _logsumexp((f[:, None] - work) / epsilon + log_a[:, None], axis=0))
     kernel = np.exp((f[:, None] + g[None, :] - work) / epsilon)
@@ -141,6 +143,8 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
         u = a / kv
         v = b / (kernel.T @ u)
     plan = u[:, None] * kernel * v[None, :]
+    if not np.isfinite(plan).all():  # a whole row or column of the kernel underflowed: never seen, but say so
+        raise FloatingPointError(f"Sinkhorn at epsilon={epsilon:g} lost a row or column of its {n}x{m} plan")
     if not converged:
         plan = _round_to_marginals(plan, a, b)
     return torch.from_numpy(plan).to(device=cost.device, dtype=cost.dtype)

@@ -1,13 +1,13 @@
 """Every item of a LeRobotDataset, read episode by episode instead of item by item.
 
 LeRobotDataset builds one item at a time: a row lookup plus an Arrow window query per action key
-(~17 ms on this project's 2-core machine) and a seek-and-decode per camera (~3 ms each). Filling
-the frame cache that way is the first epoch of a CPU run, ~10 of its ~35 minutes. Here the table
-is read once and each episode's video decoded once per camera, giving the same items (tested equal
-to ``dataset[i]``, key by key) for a fraction of the cost. It follows the item recipe of lerobot
-0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, frames at the
-window's timestamps, the task string) and declines, returning None, what it does not cover: image
-transforms (the cache refuses them anyway) and depth video; callers then read item by item.
+and a seek-and-decode per camera. Filling the frame cache that way was the first epoch of a CPU run,
+~10 of a 53-minute ViperX training. Here the table is read once per episode and each episode's video
+decoded once per camera, giving the same items (tested equal to ``dataset[i]``, key by key) at ~1/13
+of the cost per item (docs/benchmarks.md). It follows the item recipe of lerobot
+0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, each item's frame,
+the task string) and declines, returning None, what it does not cover: image transforms (the cache
+refuses them anyway), depth video and windows of frames; callers then read item by item.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
     if reader.hf_dataset is None:
         reader.load_and_activate()
     meta = reader._meta
-    if reader._image_transforms is not None or meta.depth_keys:
-        return None
+    if reader._image_transforms is not None or meta.depth_keys or set(reader.delta_indices or ()) & set(meta.video_keys):
+        return None  # transforms, depth, or frame windows (egobridge asks for none of them)
     return _items(reader, meta)
 
 
@@ -49,24 +49,24 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
             stop += 1
         ep = meta.episodes[ep_idx]
         ep_from, ep_to = ep["dataset_from_index"], ep["dataset_to_index"]
+        if (relative(ep_from), relative(ep_to - 1)) != (start, stop - 1):
+            raise RuntimeError(f"{reader.root}: episode {ep_idx}'s rows are not rows {start}-{stop - 1} of the table")
         rows = table[start:stop]  # {column: list of per-row tensors}
         stacked = {key: torch.stack(rows[key]) for key in deltas if key in rows}
         timestamps = torch.stack(rows["timestamp"])
         items = []
         for i, absolute in enumerate(torch.stack(rows["index"]).tolist()):
             item = {key: rows[key][i] for key in rows}
-            windows: dict[str, list[int]] = {}
             for key, key_deltas in deltas.items():
                 wanted = [absolute + d for d in key_deltas]
-                windows[key] = [relative(max(ep_from, min(ep_to - 1, a))) - start for a in wanted]
                 item[f"{key}_is_pad"] = torch.BoolTensor([(a < ep_from) | (a >= ep_to) for a in wanted])
                 if key in stacked:
-                    item[key] = stacked[key][windows[key]]
-            items.append((item, windows))
-        for key in meta.video_keys:
-            # The timestamps each item shows, decoded once per episode, then handed out.
-            shown = [timestamps[w[key]].tolist() if key in w else [float(timestamps[i])] for i, (_, w) in enumerate(items)]
-            wanted = sorted({t for ts in shown for t in ts})
+                    item[key] = stacked[key][[relative(max(ep_from, min(ep_to - 1, a))) - start for a in wanted]]
+            items.append(item)
+        shown = torch.stack(rows["timestamp"]).tolist()  # the one frame each item shows
+        wanted = sorted(set(shown))
+        position = {t: j for j, t in enumerate(wanted)}
+        for key in meta.video_keys:  # each episode's frames decoded once per camera, then handed out
             offset = ep[f"videos/{key}/from_timestamp"]
             frames = decode_video_frames(
                 reader.root / meta.get_video_file_path(ep_idx, key),
@@ -75,10 +75,9 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
                 reader._video_backend,
                 return_uint8=reader._return_uint8,
             )
-            position = {t: j for j, t in enumerate(wanted)}
-            for (item, _), ts in zip(items, shown, strict=True):
-                item[key] = frames[[position[t] for t in ts]].squeeze(0)
-        for i, (item, _) in enumerate(items):
+            for item, t in zip(items, shown, strict=True):
+                item[key] = frames[position[t]]
+        for i, item in enumerate(items):
             item["task"] = meta.tasks.iloc[item["task_index"].item()].name
             yield start + i, item
         start = stop

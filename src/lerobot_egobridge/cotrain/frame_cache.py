@@ -3,11 +3,12 @@
 On a CPU, decoding video costs about as much as a small network's training step, and a run of
 thousands of steps reads every frame many times. ``CachedItems`` keeps each item (images as
 uint8, exactly recoverable since they were decoded from uint8) in the process that read it. It
-is opt-in (``--policy.cache_frames=true``) because a large multi-camera dataset does not fit, and
-each DataLoader worker keeps its own cache (the CPU presets load in the main process,
-``num_workers=0``). It refuses random image transforms, which must differ on every read.
-``fill`` reads everything up front, in bulk for a LeRobotDataset (``episode_reader``): ~15x
-cheaper than the first epoch's item-by-item reads.
+is opt-in (``--policy.cache_frames=true``) because a large multi-camera dataset does not fit; it is
+filled in the main process, so forked DataLoader workers share it copy-on-write and spawned ones
+each get a pickled copy (the CPU presets load in the main process, ``num_workers=0``). It refuses
+random image transforms, which must differ on every read.
+``fill`` reads everything up front, in bulk for a LeRobotDataset (``episode_reader``): ~13x
+cheaper per item than the first epoch's item-by-item reads.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ class CachedItems(torch.utils.data.Dataset):
             item[key] = packed[key].to(torch.float32) / 255.0
         return item
 
-    def fill(self, desc: str = "caching frames") -> "CachedItems":
+    def fill(self, desc: str = "caching frames") -> CachedItems:
         """Read and keep every item now, with a progress bar on stderr; returns self."""
         if len(self._items) < len(self):
             items = episode_items(self.dataset)

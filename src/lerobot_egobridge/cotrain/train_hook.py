@@ -95,8 +95,8 @@ def _datasets_hook(original):
             from lerobot_egobridge.cotrain.frame_cache import CachedItems
 
             _check_cacheable(cfg)
-            robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys)).fill(f"caching {cfg.dataset.repo_id}")
-            human = CachedItems(human, list(human.meta.camera_keys)).fill(f"caching {human.repo_id}")
+            robot_train = CachedItems(robot_train, list(robot_train.meta.camera_keys))
+            human = CachedItems(human, list(human.meta.camera_keys))
         try:
             ego = pick_ego_camera(list(robot_train.meta.camera_keys), policy.ego_camera)
         except ValueError as err:
@@ -118,6 +118,9 @@ def _datasets_hook(original):
             human.repo_id,
             human.num_frames,
         )
+        if policy.cache_frames:  # after every start-up check, so a bad flag fails before minutes of decoding
+            robot_train.fill(f"caching {cfg.dataset.repo_id}")
+            human.fill(f"caching {human.repo_id}")
         _pending = (dataset, cfg.batch_size)  # the sampler needs the batch size to keep a step free of repeats
         return dataset, robot_eval
 

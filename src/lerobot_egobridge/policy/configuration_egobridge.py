@@ -80,10 +80,11 @@ class EgoBridgeConfig(PreTrainedConfig):
             wrist stem.
     Acting:
         n_action_steps: how many actions of each predicted chunk are executed before predicting again.
-        temporal_ensemble_coeff: None = execute chunks as above; a number (ACT's, e.g. 0.01) = predict
-            a chunk every step (needs n_action_steps=1) and act with the exp-weighted mean of every
-            prediction for this step (``policy.temporal_ensemble``). Eval-time only: set it on a
-            trained checkpoint with ``--policy.temporal_ensemble_coeff=0.01 --policy.n_action_steps=1``.
+        temporal_ensemble_coeff: None = execute chunks as above; a number = ACT's temporal ensembling
+            (LeRobot's ``ACTTemporalEnsembler``, ACT's default 0.01): predict a chunk every step (needs
+            n_action_steps=1) and act with the mean of every prediction for this step, weighted
+            exp(-coeff * i) with i = 0 the oldest. Acting only: set it on a trained checkpoint with
+            ``--policy.temporal_ensemble_coeff=0.01 --policy.n_action_steps=1``.
     Inputs:
         state_std_floor, state_freeze_ratio: z-scoring (the paper's) divides each state dimension by
             its std, so one the demos barely move (a wrist joint a scripted expert holds still) would
@@ -230,11 +231,8 @@ class EgoBridgeConfig(PreTrainedConfig):
             raise ValueError(
                 f"n_action_steps ({self.n_action_steps}) must be in [1, chunk_size={self.chunk_size}]"
             )
-        if self.temporal_ensemble_coeff is not None:
-            if not self.temporal_ensemble_coeff >= 0:
-                raise ValueError(f"egobridge: temporal_ensemble_coeff must be >= 0, got {self.temporal_ensemble_coeff}")
-            if self.n_action_steps != 1:
-                raise ValueError("egobridge: temporal ensembling predicts a chunk every step; set n_action_steps=1")
+        if self.temporal_ensemble_coeff is not None and self.n_action_steps != 1:
+            raise ValueError("egobridge: temporal ensembling predicts a chunk every step; set n_action_steps=1")
         if not 0.0 < self.dtw_discount <= 1.0:
             raise ValueError(f"dtw_discount must be in (0, 1]; got {self.dtw_discount}")
         if self.backbone == "diffusion" and self.pretrained_backbone_weights and self.use_group_norm:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 import torch
+from lerobot.policies.act.modeling_act import ACTTemporalEnsembler
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
@@ -14,7 +15,6 @@ from lerobot_egobridge.policy.backbone_diffusion import DiffusionBackbone
 from lerobot_egobridge.policy.backbone_transformer import EgoBridgeTransformer
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, human_key
 from lerobot_egobridge.policy.ema import EMA
-from lerobot_egobridge.policy.temporal_ensemble import TemporalEnsemble
 
 # Every backbone offers encode_robot(batch), encode_human(batch) -> z; robot_bc(z, batch),
 # human_bc(z, batch) -> loss; act(z) -> (B, k, d_a) normalised action chunk.
@@ -63,7 +63,7 @@ class EgoBridgePolicy(PreTrainedPolicy):
     def reset(self) -> None:
         self._action_queue: deque[Tensor] = deque(maxlen=self.config.n_action_steps)
         coeff = self.config.temporal_ensemble_coeff
-        self._ensemble = None if coeff is None else TemporalEnsemble(coeff, self.config.chunk_size)
+        self._ensemble = None if coeff is None else ACTTemporalEnsembler(coeff, self.config.chunk_size)
 
     @property
     def _acting_model(self) -> nn.Module:
@@ -87,7 +87,7 @@ class EgoBridgePolicy(PreTrainedPolicy):
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         if self._ensemble is not None:
-            return self._ensemble(self.predict_action_chunk(batch))
+            return self._ensemble.update(self.predict_action_chunk(batch))
         if not self._action_queue:
             chunk = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]
             self._action_queue.extend(chunk.transpose(0, 1))

@@ -24,15 +24,7 @@ import lerobot_egobridge.alignment.losses as losses
 import lerobot_egobridge.alignment.sinkhorn as current
 from lerobot_egobridge.alignment.costs import squared_distances
 
-
-def timed(fn, repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+from bench_train_step import RIGS, batch, build, timed  # benchmarks/ is on sys.path when a script of it runs
 
 
 def main() -> None:
@@ -57,8 +49,6 @@ def main() -> None:
             ms = [timed(lambda s=s: s(cost, eps), args.repeats) * 1000 for s in solvers.values()]
             diff = float((old.sinkhorn_plan(cost, eps) - current.sinkhorn_plan(cost, eps)).abs().max())
             print(f"| latents {trial} | {eps:.3g} | " + " | ".join(f"{m:.1f} ms" for m in ms) + f" | {diff:.1e} |")
-
-    from bench_train_step import RIGS, batch, build  # benchmarks/ is on sys.path when a script of it runs
 
     rig = RIGS["viperx"]
     policy, b = build("egobridge_viperx_cpu", rig)

@@ -37,20 +37,14 @@ def blur_to_epsilon(blur: float) -> float:
     return 2.0 * blur * blur
 
 
-def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
-    top = x.max(axis=axis, keepdims=True)
-    top[~np.isfinite(top)] = 0.0
-    return np.log(np.exp(x - top).sum(axis=axis)) + top.squeeze(axis)
-
-
 def _row_update(neg_cost: np.ndarray, beta: np.ndarray, log_a: np.ndarray) -> np.ndarray:
     """Scaled row potential alpha making the plan's rows sum to a (given beta)."""
-    return log_a - _logsumexp(neg_cost + beta[None, :], axis=1)
+    return log_a - np.logaddexp.reduce(neg_cost + beta[None, :], axis=1)
 
 
 def _col_update(neg_cost: np.ndarray, alpha: np.ndarray, log_b: np.ndarray) -> np.ndarray:
     """Scaled column potential beta making the plan's columns sum to b (given alpha)."""
-    return log_b - _logsumexp(neg_cost + alpha[:, None], axis=0)
+    return log_b - np.logaddexp.reduce(neg_cost + alpha[:, None], axis=0)
 
 
 def _round_to_marginals(plan: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -63,8 +57,8 @@ def _round_to_marginals(plan: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     """
     plan = plan * np.minimum(a / plan.sum(1), 1.0)[:, None]
     plan = plan * np.minimum(b / plan.sum(0), 1.0)[None, :]
-    row_gap = a - plan.sum(1)
-    col_gap = b - plan.sum(0)
+    row_gap = np.maximum(a - plan.sum(1), 0.0)  # >= 0 up to rounding, which must not make entries negative
+    col_gap = np.maximum(b - plan.sum(0), 0.0)
     missing = row_gap.sum()
     if missing <= 0.0:
         return plan
@@ -87,8 +81,8 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
     epsilon = 1e-4 max(C) the potentials need more than float32's 7 digits to reach
     1e-4 marginals. It is solved in NumPy on the host: a batch-sized matrix makes every
     iteration a handful of tiny operations, where torch's per-operation overhead (or a
-    GPU's launch and sync per check) would cost ~5x more than the arithmetic. The
-    plan comes back in the cost's dtype and device. Computed
+    GPU's launch and sync per check) outweighs the arithmetic (timings:
+    ``benchmarks/sinkhorn_before_after.py``). The plan comes back in the cost's dtype and device. Computed
     under ``no_grad``: callers hold the plan constant (see ``joint_ot_loss``).
     """
     if cost.dim() != 2 or cost.shape[0] == 0 or cost.shape[1] == 0:
@@ -125,7 +119,7 @@ def sinkhorn_plan(cost: Tensor, epsilon: float, *, max_iter: int = 1000, tol: fl
     # check finds them large, so nothing over- or underflows that carries mass. An iteration
     # is two mat-vecs.
     a, b = np.exp(log_a), np.exp(log_b)
-    g = epsilon * (log_b - _logsumexp((f[:, None] - work) / epsilon + log_a[:, None], axis=0))
+    g = epsilon * _col_update(-work / epsilon, f / epsilon + log_a, log_b)
     kernel = np.exp((f[:, None] + g[None, :] - work) / epsilon)
     u, v = np.ones(n), np.ones(m)
     converged = False

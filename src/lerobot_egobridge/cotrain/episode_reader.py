@@ -40,7 +40,7 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
     table = reader.hf_dataset
     episode = torch.stack(table.select_columns(["episode_index"])[:]["episode_index"]).tolist()
     to_relative = reader._absolute_to_relative_idx
-    relative = (lambda idx: idx) if to_relative is None else to_relative.__getitem__
+    relative = (lambda idx: idx) if to_relative is None else to_relative.__getitem__  # absolute -> table row
     deltas = reader.delta_indices or {}
     start, n = 0, len(table)
     while start < n:  # one episode's rows are contiguous, and every window stays inside its episode
@@ -52,17 +52,16 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
         if (relative(ep_from), relative(ep_to - 1)) != (start, stop - 1):
             raise RuntimeError(f"{reader.root}: episode {ep_idx}'s rows are not rows {start}-{stop - 1} of the table")
         rows = table[start:stop]  # {column: list of per-row tensors}
-        stacked = {key: torch.stack(rows[key]) for key in deltas if key in rows}
-        timestamps = torch.stack(rows["timestamp"])
-        items = []
-        for i, absolute in enumerate(torch.stack(rows["index"]).tolist()):
-            item = {key: rows[key][i] for key in rows}
-            for key, key_deltas in deltas.items():
-                wanted = [absolute + d for d in key_deltas]
-                item[f"{key}_is_pad"] = torch.BoolTensor([(a < ep_from) | (a >= ep_to) for a in wanted])
-                if key in stacked:
-                    item[key] = stacked[key][[relative(max(ep_from, min(ep_to - 1, a))) - start for a in wanted]]
-            items.append(item)
+        items = [{key: rows[key][i] for key in rows} for i in range(stop - start)]
+        absolute = torch.stack(rows["index"])
+        for key, key_deltas in deltas.items():  # LeRobot's windows: clamped into the episode, padding flagged
+            window = absolute[:, None] + torch.tensor(key_deltas)[None, :]
+            pad = (window < ep_from) | (window >= ep_to)
+            values = torch.stack(rows[key])[window.clamp(ep_from, ep_to - 1) - ep_from] if key in rows else None
+            for i, item in enumerate(items):
+                item[f"{key}_is_pad"] = pad[i]
+                if values is not None:
+                    item[key] = values[i]
         shown = torch.stack(rows["timestamp"]).tolist()  # the one frame each item shows
         wanted = sorted(set(shown))
         position = {t: j for j, t in enumerate(wanted)}

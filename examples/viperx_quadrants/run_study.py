@@ -310,10 +310,12 @@ def plot(summary: dict, path: Path, scale_name: str) -> None:
 
 
 def work(out: Path, data: dict[str, Path], scale: Scale, seed: int) -> None:
-    """One of ``--jobs`` workers: trainings first (the human-data ones before Target Only, as they cost more),
-    then the evaluations and offline action errors of each checkpoint that exists, until none is left."""
-    cells = [("train", m, "") for m in sorted(METHODS, key=lambda m: not METHODS[m][2])]
-    cells += [(kind, m, s) for m in METHODS for s in SETTINGS for kind in ("eval", "error")]
+    """One of ``--jobs`` workers: trainings in order of cost (the human-data ones before Target Only), each
+    method's evaluations and offline action errors as soon as its checkpoint exists and before the next
+    training starts (a training takes over an hour here, so a study stopped part-way leaves whole rows)."""
+    cells = []
+    for m in sorted(METHODS, key=lambda m: not METHODS[m][2]):
+        cells += [("train", m, "")] + [(kind, m, s) for s in SETTINGS for kind in ("eval", "error")]
 
     def do(cell: tuple) -> None:
         kind, method, setting = cell

@@ -80,13 +80,48 @@ def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synth
     assert any(item["action_is_pad"].any() for _, item in items)  # windows reached past an episode's end
 
 
-def test_episode_reader_declines_what_it_does_not_reproduce(synthetic_data):
+def test_episode_reader_decodes_long_episodes_in_runs_of_rows(synthetic_data, monkeypatch):
+    """With room for 3 rows of frames per decode call, every episode is decoded in runs of 3 rows per camera,
+    and the items are still LeRobot's own."""
+    import math
+
+    import lerobot.datasets.video_utils as video_utils
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_egobridge.cotrain import episode_reader
+
+    dataset = LeRobotDataset("local/robot", root=synthetic_data["robot"])
+    meta = dataset.meta
+    row_bytes = sum(4 * math.prod(meta.features[key]["shape"]) for key in meta.video_keys)
+    monkeypatch.setattr(episode_reader, "DECODE_BYTES", 3 * row_bytes)
+    calls = []
+    decode = video_utils.decode_video_frames
+
+    def counting(path, timestamps, *args, **kwargs):
+        calls.append(len(timestamps))
+        return decode(path, timestamps, *args, **kwargs)
+
+    monkeypatch.setattr(video_utils, "decode_video_frames", counting)
+    items = list(episode_items(dataset))
+    lengths = [ep["dataset_to_index"] - ep["dataset_from_index"] for ep in meta.episodes]
+    assert len(calls) == len(meta.video_keys) * sum(math.ceil(n / 3) for n in lengths) and max(calls) == 3
+    for i, item in items:
+        assert_same_item(item, dataset[i], f"robot item {i}")
+
+
+def test_episode_reader_declines_what_it_does_not_reproduce(synthetic_data, monkeypatch):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root = synthetic_data["robot"]
     meta = LeRobotDataset("local/robot", root=root).meta
     frames = LeRobotDataset("local/robot", root=root, delta_timestamps={meta.video_keys[0]: [-1 / meta.fps, 0.0]})
     assert episode_items(frames) is None  # windows of frames: item by item
+    plain = LeRobotDataset("local/robot", root=root)
+    assert episode_items(plain) is not None
+    import lerobot
+
+    monkeypatch.setattr(lerobot, "__version__", "0.7.0")  # a reader whose private attributes it does not know
+    assert episode_items(plain) is None
 
 
 def test_fill_reads_everything_once_in_bulk_or_item_by_item(synthetic_data, monkeypatch):

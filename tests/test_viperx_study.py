@@ -81,3 +81,27 @@ def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
     assert "$ " not in again.stdout and "evaluating" not in again.stdout
     assert {p: p.stat().st_mtime for p in (out / "eval").glob("*.json")} == stamps
     check_smoke_outputs(out)
+
+
+def test_a_worker_evaluates_a_finished_checkpoint_before_starting_the_next_training(tmp_path, monkeypatch):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("viperx_run_study", REPO / "examples/viperx_quadrants/run_study.py")
+    study = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, study)  # its dataclasses look their module up
+    spec.loader.exec_module(study)
+    done = []
+
+    def train(out, data, scale, method, seed):
+        done.append(("train", method))
+        study.checkpoint(out, method).mkdir(parents=True)
+
+    monkeypatch.setattr(study, "train", train)
+    monkeypatch.setattr(study, "evaluate", lambda out, ckpt, scale, method, setting: done.append(("eval", method)))
+    monkeypatch.setattr(study, "action_error", lambda out, ckpt, data, method, setting: done.append(("error", method)))
+    (tmp_path / "claims").mkdir()
+    study.work(tmp_path, {}, study.SCALES["smoke"], seed=0)
+    per_method = 1 + 2 * len(SETTINGS)  # its training, then an evaluation and an action error per setting
+    assert [m for _, m in done] == [m for m in ("EgoBridge", "Co-train", "MSE pairing", "Target Only")
+                                    for _ in range(per_method)]
+    assert [kind for kind, _ in done[:per_method]] == ["train", "eval", "error", "eval", "error"]

@@ -3,27 +3,36 @@
 LeRobotDataset builds one item at a time: a row lookup plus an Arrow window query per action key
 and a seek-and-decode per camera. Filling the frame cache that way was the first epoch of a CPU run,
 ~10 of a 53-minute ViperX training. Here the table is read once per episode and each episode's video
-decoded once per camera, giving the same items (tested equal to ``dataset[i]``, key by key) at ~1/13
-of the cost per item (docs/benchmarks.md). It follows the item recipe of lerobot
+decoded once per camera (in runs of rows of at most ``DECODE_BYTES`` of frames), giving the same items
+(tested equal to ``dataset[i]``, key by key) at ~1/13 of the cost per item (docs/benchmarks.md). It follows the item recipe of lerobot
 0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, each item's frame,
-the task string) and declines, returning None, what it does not cover: image transforms (the cache
-refuses them anyway), depth video and windows of frames; callers then read item by item.
+the task string) and declines, returning None, what it does not cover: another lerobot version (its
+reader's private attributes may differ), image transforms (the cache refuses them anyway), depth video
+and windows of frames; callers then read item by item.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from typing import Any
 
 import torch
 
+# Frames decoded by one call, at most (counted as float32): a CPU preset's whole episode at once (48x64, three
+# cameras: ~2400 rows), ~24 rows at 480x640, so a long full-size episode never sits in memory as float32.
+DECODE_BYTES = 256 * 2**20
+
 
 def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
     """(index, item) for every item of ``dataset`` in index order, or None when it is not a plain
     LeRobotDataset this reader reproduces."""
+    import lerobot
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    if type(dataset) is not LeRobotDataset:
+    from lerobot_egobridge.cotrain.train_hook import SUPPORTED_LEROBOT
+
+    if type(dataset) is not LeRobotDataset or lerobot.__version__ != SUPPORTED_LEROBOT:
         return None
     reader = dataset._ensure_reader()
     if reader.hf_dataset is None:
@@ -42,6 +51,8 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
     to_relative = reader._absolute_to_relative_idx
     relative = (lambda idx: idx) if to_relative is None else to_relative.__getitem__  # absolute -> table row
     deltas = reader.delta_indices or {}
+    row_bytes = sum(4 * math.prod(meta.features[key]["shape"]) for key in meta.video_keys)  # float32 frames
+    rows_per_decode = max(1, DECODE_BYTES // max(1, row_bytes))
     start, n = 0, len(table)
     while start < n:  # one episode's rows are contiguous, and every window stays inside its episode
         ep_idx, stop = episode[start], start
@@ -63,20 +74,23 @@ def _items(reader: Any, meta: Any) -> Iterator[tuple[int, dict[str, Any]]]:
                 if values is not None:
                     item[key] = values[i]
         shown = torch.stack(rows["timestamp"]).tolist()  # the one frame each item shows
-        wanted = sorted(set(shown))
-        position = {t: j for j, t in enumerate(wanted)}
-        for key in meta.video_keys:  # each episode's frames decoded once per camera, then handed out
-            offset = ep[f"videos/{key}/from_timestamp"]
-            frames = decode_video_frames(
-                reader.root / meta.get_video_file_path(ep_idx, key),
-                [offset + t for t in wanted],
-                reader._tolerance_s,
-                reader._video_backend,
-                return_uint8=reader._return_uint8,
-            )
-            for item, t in zip(items, shown, strict=True):
-                item[key] = frames[position[t]]
-        for i, item in enumerate(items):
-            item["task"] = meta.tasks.iloc[item["task_index"].item()].name
-            yield start + i, item
+        for first in range(0, len(items), rows_per_decode):  # each camera's frames in runs of consecutive rows
+            run = range(first, min(first + rows_per_decode, len(items)))
+            wanted = sorted({shown[i] for i in run})
+            position = {t: j for j, t in enumerate(wanted)}
+            for key in meta.video_keys:
+                offset = ep[f"videos/{key}/from_timestamp"]
+                frames = decode_video_frames(
+                    reader.root / meta.get_video_file_path(ep_idx, key),
+                    [offset + t for t in wanted],
+                    reader._tolerance_s,
+                    reader._video_backend,
+                    return_uint8=reader._return_uint8,
+                )
+                for i in run:
+                    items[i][key] = frames[position[shown[i]]]
+            for i in run:
+                item, items[i] = items[i], None  # handed over: its decoded frames are the caller's to keep or drop
+                item["task"] = meta.tasks.iloc[item["task_index"].item()].name
+                yield start + i, item
         start = stop

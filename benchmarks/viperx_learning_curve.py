@@ -32,12 +32,10 @@ def watch(ckpt: Path, env_cfg, n: int, report: Path, act: dict) -> dict:
     if report.is_file():
         return json.loads(report.read_text())
     import numpy as np
-    import torch
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.envs.utils import preprocess_observation
 
     from lerobot_egobridge.datasets.atomic import write_json
-    from lerobot_egobridge.evaluation import load_checkpoint, protocol_seeds
+    from lerobot_egobridge.evaluation import load_checkpoint, policy_action, protocol_seeds
 
     policy, policy_cfg, pre, post = load_checkpoint(str(ckpt), env_cfg=env_cfg, policy_overrides=act)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
@@ -51,11 +49,7 @@ def watch(ckpt: Path, env_cfg, n: int, report: Path, act: dict) -> dict:
             quadrant, rest_z = env.episode.quadrant, float(env.data.qpos[env._cube_qpos + 2])
             grippers, lift = [], 0.0
             for _ in range(env_cfg.episode_length):
-                batch = preprocess_observation(obs)
-                batch["task"] = list(vec.call("task_description"))
-                with torch.inference_mode():
-                    action = env_post({"action": post(policy.select_action(pre(env_pre(batch))))})["action"]
-                action = action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
+                action = policy_action(policy, vec, obs, pre, post, env_pre, env_post)
                 grippers.append(action[0, [6, 13]])  # per arm [xyz, roll, pitch, yaw, gripper], left first
                 obs, _, terminated, truncated, _ = vec.step(action)
                 lift = max(lift, float(env.data.qpos[env._cube_qpos + 2]) - rest_z)

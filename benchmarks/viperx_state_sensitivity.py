@@ -21,15 +21,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lerobot_egobridge.evaluation import policy_action, policy_batch
+
 VARIANTS = ("closed loop", "replay", "closed images + replay state", "replay images + closed state")
-
-
-def observation(vec, obs, env_pre, pre) -> dict:
-    from lerobot.envs.utils import preprocess_observation
-
-    batch = preprocess_observation(obs)
-    batch["task"] = list(vec.call("task_description"))
-    return pre(env_pre(batch))
 
 
 def play(env_cfg, seed: int, steps: int, policy, pre, post, env_pre, env_post, expert_actions):
@@ -40,14 +34,11 @@ def play(env_cfg, seed: int, steps: int, policy, pre, post, env_pre, env_post, e
         policy.reset()
         for t in range(steps):
             if expert_actions is None:
-                with torch.inference_mode():
-                    action = env_post({"action": post(policy.select_action(observation(vec, obs, env_pre, pre)))})
-                action = action["action"]
-                action = action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
+                action = policy_action(policy, vec, obs, pre, post, env_pre, env_post)
             else:
                 action = expert_actions[t][None]
             obs, *_ = vec.step(action)
-        return observation(vec, obs, env_pre, pre), vec.envs[0].unwrapped.episode.quadrant
+        return policy_batch(vec, obs, env_pre, pre), vec.envs[0].unwrapped.episode.quadrant
     finally:
         vec.close()
 

@@ -120,6 +120,26 @@ def load_checkpoint(
     return policy, policy_cfg, preprocessor, postprocessor
 
 
+def policy_batch(vec, obs: dict, env_pre, pre) -> dict:
+    """A vector env's observation as the policy takes it: LeRobot's observation conversion, each env's
+    task string, the env's and the policy's preprocessors (one step of lerobot-eval's rollout)."""
+    from lerobot.envs.utils import preprocess_observation
+
+    batch = preprocess_observation(obs)
+    batch["task"] = list(vec.call("task_description"))
+    return pre(env_pre(batch))
+
+
+def policy_action(policy, vec, obs: dict, pre, post, env_pre, env_post) -> np.ndarray:
+    """The action ``policy`` takes on ``obs``, as an array ``vec.step`` accepts: for scripts that step an
+    env themselves to look inside it (the study's rollouts use lerobot-eval's ``rollout``)."""
+    import torch
+
+    with torch.inference_mode():
+        action = env_post({"action": post(policy.select_action(policy_batch(vec, obs, env_pre, pre)))})["action"]
+    return action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
+
+
 def evaluate_policy(
     policy_path: str,
     env_cfg,

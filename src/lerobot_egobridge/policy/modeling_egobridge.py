@@ -61,9 +61,12 @@ class EgoBridgePolicy(PreTrainedPolicy):
             self.ema.update(self.model)
 
     def reset(self) -> None:
-        self._action_queue: deque[Tensor] = deque(maxlen=self.config.n_action_steps)
+        """Forget the episode's actions: a queue of the chunk's next actions, or ACT's ensembler of chunks."""
         coeff = self.config.temporal_ensemble_coeff
         self._ensemble = None if coeff is None else ACTTemporalEnsembler(coeff, self.config.chunk_size)
+        self._action_queue: deque[Tensor] | None = (
+            deque(maxlen=self.config.n_action_steps) if self._ensemble is None else None
+        )
 
     @property
     def _acting_model(self) -> nn.Module:

@@ -49,7 +49,7 @@ def watch(ckpt: Path, env_cfg, n: int, report: Path, act: dict) -> dict:
             quadrant, rest_z = env.episode.quadrant, float(env.data.qpos[env._cube_qpos + 2])
             grippers, lift = [], 0.0
             for _ in range(env_cfg.episode_length):
-                action = policy_action(policy, vec, obs, pre, post, env_pre, env_post)
+                action = policy_action(policy, vec, obs, env_pre=env_pre, pre=pre, post=post, env_post=env_post)
                 grippers.append(action[0, [6, 13]])  # per arm [xyz, roll, pitch, yaw, gripper], left first
                 obs, _, terminated, truncated, _ = vec.step(action)
                 lift = max(lift, float(env.data.qpos[env._cube_qpos + 2]) - rest_z)

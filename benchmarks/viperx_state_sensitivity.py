@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot_egobridge.evaluation import policy_action, policy_batch
+from lerobot_egobridge.evaluation import load_checkpoint, policy_action, policy_batch, protocol_seeds
 
 VARIANTS = ("closed loop", "replay", "closed images + replay state", "replay images + closed state")
 
@@ -34,11 +34,11 @@ def play(env_cfg, seed: int, steps: int, policy, pre, post, env_pre, env_post, e
         policy.reset()
         for t in range(steps):
             if expert_actions is None:
-                action = policy_action(policy, vec, obs, pre, post, env_pre, env_post)
+                action = policy_action(policy, vec, obs, env_pre=env_pre, pre=pre, post=post, env_post=env_post)
             else:
                 action = expert_actions[t][None]
             obs, *_ = vec.step(action)
-        return policy_batch(vec, obs, env_pre, pre), vec.envs[0].unwrapped.episode.quadrant
+        return policy_batch(vec, obs, env_pre=env_pre, pre=pre), vec.envs[0].unwrapped.episode.quadrant
     finally:
         vec.close()
 
@@ -66,7 +66,6 @@ def main(argv: list[str] | None = None) -> int:
     from lerobot.envs.factory import make_env_pre_post_processors
 
     from lerobot_egobridge.datasets.atomic import write_json
-    from lerobot_egobridge.evaluation import load_checkpoint, protocol_seeds
     from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
     from lerobot_egobridge.viperx.env import ViperXEnv
     from lerobot_egobridge.viperx.experts import run_expert_episode

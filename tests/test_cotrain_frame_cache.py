@@ -81,8 +81,8 @@ def test_episode_reader_builds_exactly_the_items_lerobot_builds_one_by_one(synth
 
 
 def test_episode_reader_decodes_long_episodes_in_runs_of_rows(synthetic_data, monkeypatch):
-    """With room for 3 rows of frames per decode call, every episode is decoded in runs of 3 rows per camera,
-    and the items are still LeRobot's own."""
+    """With room for 5.5 rows of frames per run, every episode is decoded in runs of 5 rows per camera (its
+    last run shorter), and the items are still LeRobot's own."""
     import math
 
     import lerobot.datasets.video_utils as video_utils
@@ -93,7 +93,7 @@ def test_episode_reader_decodes_long_episodes_in_runs_of_rows(synthetic_data, mo
     dataset = LeRobotDataset("local/robot", root=synthetic_data["robot"])
     meta = dataset.meta
     row_bytes = sum(4 * math.prod(meta.features[key]["shape"]) for key in meta.video_keys)
-    monkeypatch.setattr(episode_reader, "DECODE_BYTES", 3 * row_bytes)
+    monkeypatch.setattr(episode_reader, "DECODE_BYTES", 5 * row_bytes + row_bytes // 2)
     calls = []
     decode = video_utils.decode_video_frames
 
@@ -104,7 +104,9 @@ def test_episode_reader_decodes_long_episodes_in_runs_of_rows(synthetic_data, mo
     monkeypatch.setattr(video_utils, "decode_video_frames", counting)
     items = list(episode_items(dataset))
     lengths = [ep["dataset_to_index"] - ep["dataset_from_index"] for ep in meta.episodes]
-    assert len(calls) == len(meta.video_keys) * sum(math.ceil(n / 3) for n in lengths) and max(calls) == 3
+    assert any(n % 5 for n in lengths)  # a last run shorter than the others
+    runs = [min(5, n - first) for n in lengths for first in range(0, n, 5)]  # rows per run, every episode
+    assert sorted(calls) == sorted(runs * len(meta.video_keys))  # one decode call per run and camera
     for i, item in items:
         assert_same_item(item, dataset[i], f"robot item {i}")
 

@@ -11,8 +11,6 @@ from conftest import REPO, run_cli
 
 from lerobot_egobridge.evaluation import DEMO_SEED
 
-pytestmark = pytest.mark.slow
-
 METHODS = ["EgoBridge", "Co-train", "Target Only", "MSE pairing"]
 SETTINGS = ["Held-out quadrant 3", "Seen quadrants 0-2"]
 
@@ -62,6 +60,7 @@ def check_smoke_outputs(out: Path) -> None:
         assert (ckpt / "config.json").is_file()
 
 
+@pytest.mark.slow
 def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
     cmd = [sys.executable, str(REPO / "examples/viperx_quadrants/run_study.py"), "--scale", "smoke",
            "--out", str(tmp_path)]

@@ -120,9 +120,9 @@ def load_checkpoint(
     return policy, policy_cfg, preprocessor, postprocessor
 
 
-def policy_batch(vec, obs: dict, env_pre, pre) -> dict:
+def policy_batch(vec, obs: dict, *, env_pre, pre) -> dict:
     """A vector env's observation as the policy takes it: LeRobot's observation conversion, each env's
-    task string, the env's and the policy's preprocessors (one step of lerobot-eval's rollout)."""
+    task string, the env's and the policy's preprocessors (as lerobot-eval's rollout prepares each step)."""
     from lerobot.envs.utils import preprocess_observation
 
     batch = preprocess_observation(obs)
@@ -130,13 +130,13 @@ def policy_batch(vec, obs: dict, env_pre, pre) -> dict:
     return pre(env_pre(batch))
 
 
-def policy_action(policy, vec, obs: dict, pre, post, env_pre, env_post) -> np.ndarray:
+def policy_action(policy, vec, obs: dict, *, env_pre, pre, post, env_post) -> np.ndarray:
     """The action ``policy`` takes on ``obs``, as an array ``vec.step`` accepts: for scripts that step an
     env themselves to look inside it (the study's rollouts use lerobot-eval's ``rollout``)."""
     import torch
 
     with torch.inference_mode():
-        action = env_post({"action": post(policy.select_action(policy_batch(vec, obs, env_pre, pre)))})["action"]
+        action = env_post({"action": post(policy.select_action(policy_batch(vec, obs, env_pre=env_pre, pre=pre)))})["action"]
     return action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
 
 

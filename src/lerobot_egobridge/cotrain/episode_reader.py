@@ -3,7 +3,7 @@
 LeRobotDataset builds one item at a time: a row lookup plus an Arrow window query per action key
 and a seek-and-decode per camera. Filling the frame cache that way was the first epoch of a CPU run,
 ~10 of a 53-minute ViperX training. Here the table is read once per episode and each episode's video
-decoded once per camera (in runs of rows of at most ``DECODE_BYTES`` of frames), giving the same items
+decoded per camera in runs of rows (``DECODE_BYTES``), giving the same items
 (tested equal to ``dataset[i]``, key by key) at ~1/13 of the cost per item (docs/benchmarks.md). It follows the item recipe of lerobot
 0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, each item's frame,
 the task string) and declines, returning None, what it does not cover: another lerobot version (its
@@ -13,15 +13,17 @@ and windows of frames; callers then read item by item.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Iterator
 from typing import Any
 
 import torch
 
-# Frames decoded by one call, at most (counted as float32): a CPU preset's whole episode at once (48x64, three
-# cameras: ~2400 rows), ~24 rows at 480x640, so a long full-size episode never sits in memory as float32.
-DECODE_BYTES = 256 * 2**20
+# One run of rows' video frames, all cameras together, counted as float32: a CPU preset's episode in one run
+# (48x64, three cameras: ~1200 rows), ~12 rows at 480x640. The last item handed out keeps its run alive while
+# the next one decodes, so about two runs (256 MiB) are in memory at once, never a long full-size episode.
+DECODE_BYTES = 128 * 2**20
 
 
 def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
@@ -32,7 +34,11 @@ def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
 
     from lerobot_egobridge.cotrain.train_hook import SUPPORTED_LEROBOT
 
-    if type(dataset) is not LeRobotDataset or lerobot.__version__ != SUPPORTED_LEROBOT:
+    if type(dataset) is not LeRobotDataset:
+        return None
+    if lerobot.__version__ != SUPPORTED_LEROBOT:
+        logging.warning("frame cache: lerobot %s is not %s, so it is filled item by item (slower)",
+                        lerobot.__version__, SUPPORTED_LEROBOT)  # fmt: skip
         return None
     reader = dataset._ensure_reader()
     if reader.hf_dataset is None:

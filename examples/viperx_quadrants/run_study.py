@@ -23,12 +23,11 @@ runs two one-thread workers that share the cells (``cotrain.study_folder``).
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset, 2
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
-paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. It has not been run end to
-end. Target Only at these sizes succeeds in 14 and, repeated, 21 of 50 seen-quadrant episodes (28% [17, 42],
-42% [29, 56]) at the end of 4000 steps (23/50 and, with a second seed, 34/50 at the end of two 8000-step runs), after three
-input fixes (demo video that matches the renders; a std floor for small state dimensions; state
-dimensions the expert holds still frozen); a co-trained step costs 2.5x a Target Only step (docs/benchmarks.md, "ViperX learning
-curve", "ViperX training step").
+paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. Its one run end to end took
+92 min with ``--jobs 2`` on a 2-core CPU: 0 / 50 for every method in the held-out quadrant, and in the
+seen quadrants Target Only 28%, Co-train and MSE pairing 8%, EgoBridge 2% (docs/benchmarks.md, "ViperX
+quadrant study"). Target Only at these sizes made 28%, 42% and 28% of 50 seen-quadrant episodes in three
+4000-step runs, 46% and 68% in two 8000-step ones ("ViperX learning curve").
 """
 
 from __future__ import annotations

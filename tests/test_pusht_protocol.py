@@ -51,6 +51,7 @@ def test_intervals_cover_the_estimate_and_shrink_with_more_episodes():
     # Wilson: 0/8 still allows ~32%, the reason 8 episodes cannot tell 33% from 0%.
     assert wilson_interval(0, 8)[0] == 0.0 and 0.3 < wilson_interval(0, 8)[1] < 0.35
     assert wilson_interval(0, 50)[1] < 0.08
+    assert wilson_interval(0, 50)[0] == 0.0 and wilson_interval(50, 50)[1] == 1.0  # exact, not 7e-18 off
     lo3, hi3 = wilson_interval(17, 50)
     assert lo3 < 17 / 50 < hi3
 

@@ -50,7 +50,10 @@ def wilson_interval(successes: int, n: int, level: float = 0.95) -> list[float]:
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return [float(max(0.0, centre - half)), float(min(1.0, centre + half))]
+    # At 0/n and n/n the bound is exactly 0 or 1; rounding would leave e.g. 7e-18 in a report.
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return [float(lo), float(hi)]
 
 
 @dataclass

@@ -311,7 +311,7 @@ def plot(summary: dict, path: Path, scale_name: str) -> None:
 def work(out: Path, data: dict[str, Path], scale: Scale, seed: int) -> None:
     """One of ``--jobs`` workers: trainings in order of cost (the human-data ones before Target Only), each
     method's evaluations and offline action errors as soon as its checkpoint exists and before the next
-    training starts (a training takes over an hour here, so a study stopped part-way leaves whole rows)."""
+    training starts (a training takes 18-41 min on a CPU, so a study stopped part-way leaves whole rows)."""
     cells = []
     for m in sorted(METHODS, key=lambda m: not METHODS[m][2]):
         cells += [("train", m, "")] + [(kind, m, s) for s in SETTINGS for kind in ("eval", "error")]

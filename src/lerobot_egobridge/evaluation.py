@@ -139,7 +139,8 @@ def policy_action(policy, vec, obs: dict, *, env_pre, pre, post, env_post) -> np
     import torch
 
     with torch.inference_mode():
-        action = env_post({"action": post(policy.select_action(policy_batch(vec, obs, env_pre=env_pre, pre=pre)))})["action"]
+        chosen = policy.select_action(policy_batch(vec, obs, env_pre=env_pre, pre=pre))
+        action = env_post({"action": post(chosen)})["action"]
     return action.cpu().numpy() if torch.is_tensor(action) else np.asarray(action)
 
 

@@ -3,9 +3,9 @@
 LeRobotDataset builds one item at a time: a row lookup plus an Arrow window query per action key
 and a seek-and-decode per camera. Filling the frame cache that way was the first epoch of a CPU run,
 ~10 of a 53-minute ViperX training. Here the table is read once per episode and each episode's video
-decoded per camera in runs of rows (``DECODE_BYTES``), giving the same items
-(tested equal to ``dataset[i]``, key by key) at ~1/13 of the cost per item (docs/benchmarks.md). It follows the item recipe of lerobot
-0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, each item's frame,
+decoded per camera in runs of rows (``DECODE_BYTES``), giving the same items (tested equal to
+``dataset[i]``, key by key) at ~1/13 of the cost per item (docs/benchmarks.md). It follows the item
+recipe of lerobot 0.6.1's ``DatasetReader.get_item`` (rows, clamped delta windows with ``*_is_pad``, each item's frame,
 the task string) and declines, returning None, what it does not cover: another lerobot version (its
 reader's private attributes may differ), image transforms (the cache refuses them anyway), depth video
 and windows of frames; callers then read item by item.
@@ -22,7 +22,8 @@ import torch
 
 # One run of rows' video frames, all cameras together, counted as float32: a CPU preset's episode in one run
 # (48x64, three cameras: ~1200 rows), ~12 rows at 480x640. The last item handed out keeps its run alive while
-# the next one decodes, so about two runs (256 MiB) are in memory at once, never a long full-size episode.
+# the next one decodes, so by count up to two runs' frames (256 MiB) are held at once (a bound, not a
+# measurement), never a long full-size episode's.
 DECODE_BYTES = 128 * 2**20
 
 

@@ -231,3 +231,14 @@ def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, 
         write_json(report, {"mean_reward": 0.9})
     assert json.loads(report.read_text()) == {"mean_reward": 0.5}  # the old file, whole
     assert [p.name for p in report.parent.iterdir()] == ["cell.json"]  # and no temp file left beside it
+
+
+def test_the_lerobot_pin_is_the_one_pyproject_installs():
+    import tomllib
+    from pathlib import Path
+
+    from lerobot_egobridge.cotrain.lerobot_pin import SUPPORTED_LEROBOT
+
+    pyproject = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    pins = [d for d in pyproject["project"]["dependencies"] if d.split("[")[0].split("=")[0] == "lerobot"]
+    assert [pin.split("==")[1] for pin in pins] == [SUPPORTED_LEROBOT]

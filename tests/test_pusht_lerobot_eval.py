@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from conftest import run_cli
 
 from lerobot_egobridge import cli
-from lerobot_egobridge.evaluation import evaluate_policy, protocol_seeds
+from lerobot_egobridge.evaluation import evaluate_policy, load_checkpoint, policy_action, protocol_seeds
 from lerobot_egobridge.pusht.collect import RolloutPool, Variant, write_dataset
 from lerobot_egobridge.pusht.config import EgoBridgePushtEnvConfig
 
@@ -55,6 +56,34 @@ def test_lerobot_eval_runs_on_egobridge_pusht_and_matches_the_protocol_rollout(c
     assert ours.max_rewards == pytest.approx(metrics["max_rewards"], abs=1e-9)
     assert ours.successes_95 == metrics["successes"]
     assert ours.mean_reward == pytest.approx(info["overall"]["avg_max_reward"], abs=1e-9)
+
+
+def test_policy_action_takes_the_actions_of_lerobot_evals_rollout(checkpoint):
+    """The one-step helper the ViperX benchmarks drive their own env loops with acts as `rollout` does."""
+    import torch
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.envs.utils import NEW_ROLLOUT_OPTION
+    from lerobot.scripts.lerobot_eval import rollout
+
+    env_cfg = EgoBridgePushtEnvConfig(pusher="triangle", episode_length=EPISODE_LENGTH)
+    policy, policy_cfg, pre, post = load_checkpoint(str(checkpoint), env_cfg=env_cfg)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
+    vec = env_cfg.create_envs(n_envs=2, use_async_envs=False)[env_cfg.type][0]
+    seeds = [1000, 1001]
+    try:
+        with torch.no_grad():
+            reference = rollout(vec, policy, env_pre, env_post, pre, post, seeds=seeds)["action"]
+        policy.reset()
+        obs, _ = vec.reset(seed=seeds, options={NEW_ROLLOUT_OPTION: True})
+        ours = []
+        for _ in range(6):  # past the first chunk of 4: a fresh chunk and actions from the queue
+            action = policy_action(policy, vec, obs, env_pre=env_pre, pre=pre, post=post, env_post=env_post)
+            ours.append(action)
+            obs, *_ = vec.step(action)
+    finally:
+        vec.close()
+    assert reference.shape[1] >= 6
+    torch.testing.assert_close(torch.from_numpy(np.stack(ours, axis=1)).to(reference.dtype), reference[:, :6])
 
 
 def test_eval_pusht_verb_writes_the_protocol_report(checkpoint, tmp_path, capsys):

@@ -20,6 +20,8 @@ from typing import Any
 
 import torch
 
+from lerobot_egobridge.cotrain.lerobot_pin import SUPPORTED_LEROBOT
+
 # One run of rows' video frames, all cameras together, counted as float32: a CPU preset's episode in one run
 # (48x64, three cameras: ~1200 rows), ~12 rows at 480x640. The last item handed out keeps its run alive while
 # the next one decodes, so by count up to two runs' frames (256 MiB) are held at once (a bound, not a
@@ -32,8 +34,6 @@ def episode_items(dataset: Any) -> Iterator[tuple[int, dict[str, Any]]] | None:
     LeRobotDataset this reader reproduces."""
     import lerobot
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    from lerobot_egobridge.cotrain.train_hook import SUPPORTED_LEROBOT
 
     if type(dataset) is not LeRobotDataset:
         return None

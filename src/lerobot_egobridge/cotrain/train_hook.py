@@ -15,10 +15,10 @@ from types import ModuleType
 
 import lerobot
 
+from lerobot_egobridge.cotrain.lerobot_pin import SUPPORTED_LEROBOT
 from lerobot_egobridge.errors import CoTrainingError
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, pick_ego_camera
 
-SUPPORTED_LEROBOT = "0.6.1"
 TRAIN_MODULE = "lerobot.scripts.lerobot_train"
 _PATCHED_FLAG = "_egobridge_cotraining_hook"
 

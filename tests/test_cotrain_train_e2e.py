@@ -148,3 +148,39 @@ def test_bad_human_dataset_fails_at_start_up_with_one_clear_message(synthetic_da
     assert "Creating policy" not in result.stderr  # it failed before building anything
     assert not (tmp_path / "out" / "checkpoints").exists()
     assert REPO.is_dir()
+
+
+def test_fine_tuning_from_a_checkpoint_keeps_conditioned_stats_and_the_human_normalisers(synthetic_data, tmp_path):
+    """``--policy.path`` (not a resume): LeRobot hands the new dataset's raw stats to the checkpoint's
+    normaliser steps by registry name; egobridge builds its pipeline anew from them instead."""
+    from lerobot.datasets import LeRobotDataset
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_egobridge.policy.modeling_egobridge import EgoBridgePolicy
+    from lerobot_egobridge.policy.processor_egobridge import condition_state_stats
+
+    _train(synthetic_data, tmp_path / "out", "--policy.state_std_floor=0.9")  # a floor every stats file feels
+    ckpt = tmp_path / "out/checkpoints/last/pretrained_model"
+    tuned = run_cli([
+        "lerobot-train", f"--policy.path={ckpt}", "--dataset.repo_id=local/robot",
+        f"--dataset.root={synthetic_data['robot']}", f"--output_dir={tmp_path / 'tuned'}", "--steps=2",
+        "--save_freq=2", "--batch_size=2", "--num_workers=0", "--wandb.enable=false", "--policy.device=cpu",
+    ])  # fmt: skip
+    assert tuned.returncode == 0, tuned.stdout[-3000:] + tuned.stderr[-6000:]
+    assert "egobridge co-training: robot local/robot" in tuned.stdout + tuned.stderr  # the human data came along
+    tuned_ckpt = tmp_path / "tuned/checkpoints/last/pretrained_model"
+    policy = EgoBridgePolicy.from_pretrained(tuned_ckpt)
+    assert policy.config.state_std_floor == 0.9
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(tuned_ckpt))
+    robot = LeRobotDataset("local/robot", root=synthetic_data["robot"])
+    human = LeRobotDataset("local/human", root=synthetic_data["human"])
+    features = {**policy.config.input_features, **policy.config.human_features}
+    expected = condition_state_stats({**robot.meta.stats, "observation.human.state": human.meta.stats["observation.state"]},
+                                     features, 0.9, policy.config.state_freeze_ratio)  # fmt: skip
+    norm, human_norm = [s for s in pre.steps if hasattr(s, "_tensor_stats")]
+    for key in ("observation.state", "observation.human.state"):
+        torch.testing.assert_close(norm._tensor_stats[key]["std"], torch.as_tensor(expected[key]["std"]).float())
+    torch.testing.assert_close(
+        human_norm._tensor_stats["observation.human.action"]["mean"],
+        torch.as_tensor(human.meta.stats["action"]["mean"], dtype=torch.float32),
+    )

@@ -1,9 +1,10 @@
 """The one hook into stock ``lerobot-train``: build a CoTrainingDataset when egobridge asks for one.
 
-LeRobot 0.6.1 trains on a single dataset. ``train()`` looks up ``make_train_eval_datasets`` and
-``EpisodeAwareSampler`` in its module's globals at call time, and LeRobot imports plugins after
-that module is loaded, so we swap those two names there. For every run that is not an egobridge
-run with a human dataset both replacements return exactly what LeRobot would have built.
+LeRobot 0.6.1 trains on a single dataset. ``train()`` looks up ``make_train_eval_datasets``,
+``EpisodeAwareSampler`` and ``make_pre_post_processors`` in its module's globals at call time, and
+LeRobot imports plugins after that module is loaded, so we swap those names there. For every run
+that is not an egobridge run with a human dataset (or, for the processors, an egobridge fine-tune)
+the replacements return exactly what LeRobot would have built.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from lerobot_egobridge.errors import CoTrainingError
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, pick_ego_camera
 
 TRAIN_MODULE = "lerobot.scripts.lerobot_train"
+HOOKED = ("make_train_eval_datasets", "EpisodeAwareSampler", "make_pre_post_processors")  # names swapped there
 _PATCHED_FLAG = "_egobridge_cotraining_hook"
 
 # (co-training dataset, batch size) made by the last dataset call, waiting for its sampler (one train() per process).
@@ -43,15 +45,15 @@ def install() -> bool:
     for module in modules:
         if getattr(module, _PATCHED_FLAG, False):
             continue
-        missing = [n for n in ("make_train_eval_datasets", "EpisodeAwareSampler") if not hasattr(module, n)]
+        missing = [n for n in HOOKED if not hasattr(module, n)]
         if missing:
             raise RuntimeError(
                 f"lerobot-egobridge: lerobot {lerobot.__version__} changed lerobot_train ({', '.join(missing)} "
                 f"missing); this plugin supports lerobot=={SUPPORTED_LEROBOT}"
             )
-        original_datasets, original_sampler = module.make_train_eval_datasets, module.EpisodeAwareSampler
-        module.make_train_eval_datasets = _datasets_hook(original_datasets)
-        module.EpisodeAwareSampler = _sampler_hook(original_sampler)
+        module.make_train_eval_datasets = _datasets_hook(module.make_train_eval_datasets)
+        module.EpisodeAwareSampler = _sampler_hook(module.EpisodeAwareSampler)
+        module.make_pre_post_processors = _processors_hook(module.make_pre_post_processors)
         setattr(module, _PATCHED_FLAG, True)
     return bool(modules)
 
@@ -176,3 +178,25 @@ def _sampler_hook(original):
         )
 
     return episode_aware_sampler
+
+
+def _processors_hook(original):
+    def make_pre_post_processors(policy_cfg, pretrained_path=None, **kwargs):
+        stats = kwargs.get("dataset_stats")
+        if not (isinstance(policy_cfg, EgoBridgeConfig) and pretrained_path and stats is not None):
+            return original(policy_cfg, pretrained_path=pretrained_path, **kwargs)
+        # A fine-tune (lerobot-train passes dataset stats with a pretrained path then, never on a resume).
+        # LeRobot would load the checkpoint's pipeline and hand the new raw stats and the robot features to
+        # both steps registered as normalisers: that undoes the std floor and freeze, and leaves every
+        # observation.human.* key unnormalised. The pipeline is a function of the config and the
+        # stats alone, so it is built anew, as a first training builds it.
+        from lerobot.processor import RenameObservationsProcessorStep
+
+        preprocessor, postprocessor = original(policy_cfg, dataset_stats=stats)
+        rename = (kwargs.get("preprocessor_overrides") or {}).get("rename_observations_processor") or {}
+        for step in preprocessor.steps:
+            if isinstance(step, RenameObservationsProcessorStep) and rename.get("rename_map"):
+                step.rename_map = dict(rename["rename_map"])  # lerobot-train's --rename_map, as its override sets it
+        return preprocessor, postprocessor
+
+    return make_pre_post_processors

@@ -10,8 +10,8 @@ State dimensions the demos barely move are conditioned before the normaliser is 
 which plain z-scores turn into z = 2000. Flooring their std at a tenth of the largest still left
 |z| ~ 1.5 in the idle arm, enough to move the active arm's chunk by 4 cm in one traced episode; the
 demos never vary them, so the policy has nothing to learn from them and they are frozen (z = 0).
-Not yet covered: fine-tuning with ``lerobot-train --policy.path`` overrides the saved stats with
-the new dataset's raw ones (LeRobot's ``preprocessor_overrides``), which drops both.
+A fine-tune (``lerobot-train --policy.path``) builds this pipeline anew from the new dataset's
+stats (``cotrain.train_hook``) rather than load the checkpoint's and override its stats.
 """
 
 from __future__ import annotations

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -182,7 +185,7 @@ def test_unplaceable_action_layout_fails_naming_dataset_and_key():
 def test_hook_returns_lerobots_own_objects_for_every_other_run():
     from types import SimpleNamespace
 
-    from lerobot_egobridge.cotrain.train_hook import _datasets_hook, _sampler_hook
+    from lerobot_egobridge.cotrain.train_hook import _datasets_hook, _processors_hook, _sampler_hook
     from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
 
     sentinel = (object(), None)
@@ -191,6 +194,42 @@ def test_hook_returns_lerobots_own_objects_for_every_other_run():
     assert hooked(SimpleNamespace(policy=EgoBridgeConfig())) is sentinel  # egobridge without a human dataset
     made = _sampler_hook(lambda *a, **k: ("stock", a, k))([0], [5], shuffle=True, seed=1)
     assert made == ("stock", ([0], [5]), {"shuffle": True, "seed": 1})
+    processors = _processors_hook(lambda cfg, **k: ("stock", cfg, k))
+    act, ego, stats = SimpleNamespace(type="act"), EgoBridgeConfig(), {"action": {}}
+    for cfg, kwargs in [(act, {"pretrained_path": "ckpt", "dataset_stats": stats}),  # another policy's fine-tune
+                        (ego, {"pretrained_path": "ckpt"}),  # a resume: the checkpoint's pipeline as stored
+                        (ego, {"pretrained_path": None, "dataset_stats": stats})]:  # a first training  # fmt: skip
+        assert processors(cfg, **kwargs) == ("stock", cfg, kwargs)
+
+
+def test_a_fine_tune_builds_its_processors_anew_with_lerobot_trains_rename_map(synthetic_data):
+    from lerobot.policies.factory import make_pre_post_processors
+    from lerobot.processor import NormalizerProcessorStep, RenameObservationsProcessorStep
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_egobridge.cotrain.train_hook import _processors_hook
+    from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
+    from lerobot_egobridge.policy.processor_egobridge import condition_state_stats
+
+    co = CoTrainingDataset(_robot(synthetic_data), _human(synthetic_data), ego_camera=EGO, chunk_size=K)
+    cfg = EgoBridgeConfig(chunk_size=K, n_action_steps=K, device="cpu", state_std_floor=0.9)
+    features = dataset_to_policy_features(co.meta.features)
+    cfg.input_features = {k: v for k, v in features.items() if k != "action"}
+    cfg.output_features = {"action": features["action"]}
+    cfg.human_features = co.human_policy_features()
+    rename = {"observation.images.top": EGO}
+    overrides = {"rename_observations_processor": {"rename_map": rename},  # what lerobot-train passes, in part
+                 "normalizer_processor": {"features": {**cfg.input_features, **cfg.output_features}}}  # fmt: skip
+    pre, _ = _processors_hook(make_pre_post_processors)(
+        cfg, pretrained_path="/no/such/checkpoint", pretrained_revision=None, dataset_stats=co.meta.stats,
+        preprocessor_overrides=overrides,
+    )  # built from the config and the stats: the path is never read
+    assert [s.rename_map for s in pre.steps if isinstance(s, RenameObservationsProcessorStep)] == [rename]
+    norm, human_norm = [s for s in pre.steps if isinstance(s, NormalizerProcessorStep)]
+    assert human_key("observation.state") in norm.features and set(human_norm.features) == {human_key("action")}
+    expected = condition_state_stats(co.meta.stats, {**cfg.input_features, **cfg.human_features}, 0.9, cfg.state_freeze_ratio)
+    torch.testing.assert_close(norm._tensor_stats["observation.state"]["std"],
+                               torch.as_tensor(expected["observation.state"]["std"]).float())  # fmt: skip
 
 
 def test_padded_human_samples_are_held_not_left_as_nan():
@@ -234,11 +273,10 @@ def test_a_study_folder_keeps_its_settings_and_reports_are_never_torn(tmp_path, 
 
 
 def test_the_lerobot_pin_is_the_one_pyproject_installs():
-    import tomllib
-    from pathlib import Path
+    from packaging.requirements import Requirement
 
     from lerobot_egobridge.cotrain.lerobot_pin import SUPPORTED_LEROBOT
 
     pyproject = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
-    pins = [d for d in pyproject["project"]["dependencies"] if d.split("[")[0].split("=")[0] == "lerobot"]
-    assert [pin.split("==")[1] for pin in pins] == [SUPPORTED_LEROBOT]
+    pins = [r for r in map(Requirement, pyproject["project"]["dependencies"]) if r.name == "lerobot"]
+    assert [str(r.specifier) for r in pins] == [f"=={SUPPORTED_LEROBOT}"]

@@ -162,7 +162,7 @@ def test_fine_tuning_from_a_checkpoint_keeps_conditioned_stats_and_the_human_nor
     _train(synthetic_data, tmp_path / "out", "--policy.state_std_floor=0.9")  # a floor every stats file feels
     ckpt = tmp_path / "out/checkpoints/last/pretrained_model"
     tuned = run_cli([
-        "lerobot-train", f"--policy.path={ckpt}", "--dataset.repo_id=local/robot",
+        "lerobot-train", f"--policy.path={ckpt}", "--policy.state_std_floor=0.5", "--dataset.repo_id=local/robot",
         f"--dataset.root={synthetic_data['robot']}", f"--output_dir={tmp_path / 'tuned'}", "--steps=2",
         "--save_freq=2", "--batch_size=2", "--num_workers=0", "--wandb.enable=false", "--policy.device=cpu",
     ])  # fmt: skip
@@ -170,17 +170,22 @@ def test_fine_tuning_from_a_checkpoint_keeps_conditioned_stats_and_the_human_nor
     assert "egobridge co-training: robot local/robot" in tuned.stdout + tuned.stderr  # the human data came along
     tuned_ckpt = tmp_path / "tuned/checkpoints/last/pretrained_model"
     policy = EgoBridgePolicy.from_pretrained(tuned_ckpt)
-    assert policy.config.state_std_floor == 0.9
+    assert policy.config.state_std_floor == 0.5
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(tuned_ckpt))
     robot = LeRobotDataset("local/robot", root=synthetic_data["robot"])
     human = LeRobotDataset("local/human", root=synthetic_data["human"])
     features = {**policy.config.input_features, **policy.config.human_features}
     expected = condition_state_stats({**robot.meta.stats, "observation.human.state": human.meta.stats["observation.state"]},
-                                     features, 0.9, policy.config.state_freeze_ratio)  # fmt: skip
+                                     features, 0.5, policy.config.state_freeze_ratio)  # fmt: skip
     norm, human_norm = [s for s in pre.steps if hasattr(s, "_tensor_stats")]
     for key in ("observation.state", "observation.human.state"):
         torch.testing.assert_close(norm._tensor_stats[key]["std"], torch.as_tensor(expected[key]["std"]).float())
+    assert set(human_norm.features) == {"observation.human.action"}
     torch.testing.assert_close(
         human_norm._tensor_stats["observation.human.action"]["mean"],
         torch.as_tensor(human.meta.stats["action"]["mean"], dtype=torch.float32),
     )
+    frame = robot[0]  # the robot action target is z-scored once
+    out = pre({k: v for k, v in frame.items() if k.startswith("observation.") or k == "action"})
+    mean, std = (torch.as_tensor(robot.meta.stats["action"][s], dtype=torch.float32) for s in ("mean", "std"))
+    torch.testing.assert_close(out["action"][0], (frame["action"] - mean) / (std + 1e-8), rtol=1e-4, atol=1e-4)

@@ -71,8 +71,7 @@ def test_policy_action_takes_the_actions_of_lerobot_evals_rollout(checkpoint):
     vec = env_cfg.create_envs(n_envs=2, use_async_envs=False)[env_cfg.type][0]
     seeds = [1000, 1001]
     try:
-        with torch.no_grad():
-            reference = rollout(vec, policy, env_pre, env_post, pre, post, seeds=seeds)["action"]
+        reference = rollout(vec, policy, env_pre, env_post, pre, post, seeds=seeds)["action"]
         policy.reset()
         obs, _ = vec.reset(seed=seeds, options={NEW_ROLLOUT_OPTION: True})
         ours = []

@@ -1,10 +1,11 @@
-"""The one hook into stock ``lerobot-train``: build a CoTrainingDataset when egobridge asks for one.
+"""The one hook into stock ``lerobot-train``: what egobridge needs built differently from LeRobot.
 
 LeRobot 0.6.1 trains on a single dataset. ``train()`` looks up ``make_train_eval_datasets``,
 ``EpisodeAwareSampler`` and ``make_pre_post_processors`` in its module's globals at call time, and
-LeRobot imports plugins after that module is loaded, so we swap those names there. For every run
-that is not an egobridge run with a human dataset (or, for the processors, an egobridge fine-tune)
-the replacements return exactly what LeRobot would have built.
+LeRobot imports plugins after that module is loaded, so we swap those names there. The replacements
+return exactly what LeRobot would have built except for egobridge runs: with a human dataset (a
+CoTrainingDataset and its sampler), with ``cache_frames`` (the frames held in memory), and when
+fine-tuning (the processors built anew).
 """
 
 from __future__ import annotations
@@ -187,16 +188,17 @@ def _processors_hook(original):
             return original(policy_cfg, pretrained_path=pretrained_path, **kwargs)
         # A fine-tune (lerobot-train passes dataset stats with a pretrained path then, never on a resume).
         # LeRobot would load the checkpoint's pipeline and hand the new raw stats and the robot features to
-        # both steps registered as normalisers: that undoes the std floor and freeze, and leaves every
-        # observation.human.* key unnormalised. The pipeline is a function of the config and the
-        # stats alone, so it is built anew, as a first training builds it.
+        # both steps registered as normalisers: that undoes the std floor and freeze, leaves every
+        # observation.human.* key unnormalised and normalises the robot action twice. The pipeline is a
+        # function of the config and the stats alone, so it is built anew, as a first training builds it.
         from lerobot.processor import RenameObservationsProcessorStep
 
         preprocessor, postprocessor = original(policy_cfg, dataset_stats=stats)
-        rename = (kwargs.get("preprocessor_overrides") or {}).get("rename_observations_processor") or {}
-        for step in preprocessor.steps:
-            if isinstance(step, RenameObservationsProcessorStep) and rename.get("rename_map"):
-                step.rename_map = dict(rename["rename_map"])  # lerobot-train's --rename_map, as its override sets it
+        overrides = (kwargs.get("preprocessor_overrides") or {}).get("rename_observations_processor") or {}
+        if overrides.get("rename_map"):  # lerobot-train's --rename_map, set as its override would set it
+            for step in preprocessor.steps:
+                if isinstance(step, RenameObservationsProcessorStep):
+                    step.rename_map = dict(overrides["rename_map"])
         return preprocessor, postprocessor
 
     return make_pre_post_processors

@@ -23,11 +23,11 @@ runs two one-thread workers that share the cells (``cotrain.study_folder``).
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset, 2
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
-paper's chunk of 100 steps) on 60 robot + 80 human demos for 4000 steps. Its one run end to end took
-92 min with ``--jobs 2`` on a 2-core CPU: 0 / 50 for every method in the held-out quadrant, and in the
-seen quadrants Target Only 28%, Co-train and MSE pairing 8%, EgoBridge 2% (docs/benchmarks.md, "ViperX
-quadrant study"). Target Only at these sizes made 28%, 42% and 28% of 50 seen-quadrant episodes in three
-4000-step runs, 46% and 68% in two 8000-step ones ("ViperX learning curve").
+paper's chunk of 100 steps) on 60 robot + 80 human demos for 5000 steps. Its run end to end took
+104.5 min with ``--jobs 2`` on a 2-core CPU: 0 / 50 for every method in the held-out quadrant, and in the
+seen quadrants Co-train 36%, Target Only 16%, MSE pairing 12%, EgoBridge 4% (docs/benchmarks.md, "ViperX
+quadrant study"). Target Only at these sizes made 16-42% of 50 seen-quadrant episodes in four runs of
+4000-5000 steps, 46% and 68% in two 8000-step ones ("ViperX learning curve").
 """
 
 from __future__ import annotations

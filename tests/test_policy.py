@@ -336,6 +336,46 @@ def test_a_state_dimension_the_demos_hold_still_is_frozen_a_small_one_floored_an
             make_config(**{name: 2.0})
 
 
+@pytest.mark.parametrize("mode, lo_key, hi_key", [("MIN_MAX", "min", "max"), ("QUANTILES", "q01", "q99"),
+                                                   ("QUANTILE10", "q10", "q90")])  # fmt: skip
+def test_the_interval_modes_freeze_and_floor_state_dimensions_as_mean_std_does(tmp_path, mode, lo_key, hi_key):
+    from lerobot.configs.types import NormalizationMode
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_egobridge.policy.processor_egobridge import condition_state_stats, make_egobridge_pre_post_processors
+
+    mapping = {"VISUAL": NormalizationMode.MEAN_STD, "STATE": NormalizationMode(mode),
+               "ACTION": NormalizationMode.MEAN_STD}  # fmt: skip
+    cfg = make_config(human_action=None, normalization_mapping=mapping)  # floor 0.1, freeze 0.01
+    lo, hi = torch.full((14,), -1.0), torch.full((14,), 1.0)  # half width 1 everywhere...
+    lo[3], hi[3] = 0.3, 0.3 + 2e-4  # ...but a joint held still (half width 1e-4): frozen
+    lo[5], hi[5] = 0.5, 0.54  # one barely moved (half width 0.02): widened to 0.1 about its midpoint, 0.52
+    stats = {"observation.state": {lo_key: lo, hi_key: hi, "mean": torch.zeros(14), "std": torch.ones(14)},
+             "action": {"mean": torch.zeros(14), "std": torch.ones(14)}}  # fmt: skip
+    pre, post = make_egobridge_pre_post_processors(cfg, dataset_stats=stats)
+    state = torch.full((1, 14), 0.5)  # 0.2 rad off the frozen joint's value: 2000 widths away
+    out = pre({"observation.state": state})["observation.state"]
+    expected = torch.full((1, 14), 0.5)  # 2 (x - lo) / (hi - lo) - 1 on [-1, 1]
+    expected[0, 3] = 0.0
+    expected[0, 5] = (0.5 - 0.52) / 0.1
+    torch.testing.assert_close(out, expected, rtol=1e-5, atol=1e-5)
+    assert float(out[0, 3]) == 0.0  # exactly: LeRobot's normaliser sees x - lo == (hi - lo) / 2
+    plain, _ = make_egobridge_pre_post_processors(make_config(human_action=None, normalization_mapping=mapping,
+                                                              state_std_floor=0.0, state_freeze_ratio=0.0),
+                                                  dataset_stats=stats)  # fmt: skip
+    assert float(plain({"observation.state": state})["observation.state"][0, 3]) == pytest.approx(1999, rel=1e-2)
+
+    features = {"observation.state": cfg.input_features["observation.state"]}
+    once = condition_state_stats(stats, features, 0.1, 0.01)
+    twice = condition_state_stats(once, features, 0.1, 0.01)
+    for key in (lo_key, hi_key, "std"):
+        torch.testing.assert_close(twice["observation.state"][key], once["observation.state"][key])
+    pre.save_pretrained(tmp_path)  # the checkpoint's normaliser keeps the conditioned interval
+    post.save_pretrained(tmp_path)
+    reloaded, _ = make_pre_post_processors(cfg, pretrained_path=str(tmp_path))
+    torch.testing.assert_close(reloaded({"observation.state": state})["observation.state"], expected, rtol=1e-5, atol=1e-5)
+
+
 def make_pusht_like_config(**overrides) -> EgoBridgeConfig:
     cfg = EgoBridgeConfig(**{
         **TINY, "backbone": "diffusion", "chunk_size": 8, "n_action_steps": 4, "down_dims": (16, 32),

@@ -61,24 +61,48 @@ def make_egobridge_pre_post_processors(
     return make_policy_processor_pipelines(input_steps=input_steps, output_steps=[steps.unnormalize, steps.to_cpu])
 
 
+FROZEN_HALF_WIDTH = 1e30  # a frozen interval's half width: LeRobot's 2 (x - lo) / (hi - lo) - 1 is then 0
+_INTERVALS = (("min", "max"), ("q01", "q99"), ("q10", "q90"))  # the bounds of MIN_MAX and the quantile modes
+
+
+def _condition_spread(spread: torch.Tensor, floor: float, freeze: float) -> torch.Tensor:
+    """Per-dimension spreads (inf = frozen) conditioned on the largest finite one, m: under ``freeze`` x m
+    becomes inf, the others at least ``floor`` x m."""
+    finite = spread[torch.isfinite(spread)]
+    if finite.numel() == 0:
+        return spread
+    largest = float(finite.max())
+    conditioned = spread.clamp(min=floor * largest)
+    conditioned[spread < freeze * largest] = torch.inf
+    return conditioned
+
+
 def condition_state_stats(
     stats: dict[str, dict[str, Any]], features: dict[str, PolicyFeature], floor: float, freeze: float
 ) -> dict[str, dict[str, Any]]:
-    """``stats`` with each STATE feature's per-dimension std conditioned on the feature's largest, m.
+    """``stats`` with each STATE feature's per-dimension spread conditioned on the feature's largest, m.
 
-    A dimension whose std is below ``freeze`` x m gets std = inf, so its z-score is 0 whatever the
-    robot does; every other one is raised to at least ``floor`` x m. Idempotent (m is taken over the
-    finite stds), so stats that were conditioned once pass through unchanged.
+    The spread is the std (MEAN_STD) and the half width of each interval LeRobot's other modes divide
+    by (min/max, q01/q99, q10/q90). A dimension whose spread is below ``freeze`` x m is frozen: std = inf,
+    an interval of half width ``FROZEN_HALF_WIDTH``, so it normalises to 0 whatever the robot does. Every
+    other one is widened to at least ``floor`` x m (an interval about its midpoint). Idempotent (m is taken
+    over the unfrozen spreads), so stats that were conditioned once pass through unchanged.
     """
     out = dict(stats)
     for key, feature in features.items():
-        if feature.type is FeatureType.STATE and "std" in stats.get(key, {}):
-            std = torch.as_tensor(stats[key]["std"], dtype=torch.float32)
-            finite = std[torch.isfinite(std)]
-            if finite.numel() == 0:
-                continue
-            largest = float(finite.max())
-            conditioned = std.clamp(min=floor * largest)
-            conditioned[std < freeze * largest] = torch.inf
-            out[key] = {**stats[key], "std": conditioned}
+        if feature.type is not FeatureType.STATE or key not in stats:
+            continue
+        conditioned = dict(stats[key])
+        if "std" in conditioned:
+            std = torch.as_tensor(conditioned["std"], dtype=torch.float32)
+            conditioned["std"] = _condition_spread(std, floor, freeze)
+        for lo_key, hi_key in _INTERVALS:
+            if lo_key in conditioned and hi_key in conditioned:
+                lo = torch.as_tensor(conditioned[lo_key], dtype=torch.float32)
+                hi = torch.as_tensor(conditioned[hi_key], dtype=torch.float32)
+                mid, half = (lo + hi) / 2, (hi - lo) / 2
+                half = _condition_spread(torch.where(half >= FROZEN_HALF_WIDTH, torch.inf, half), floor, freeze)
+                half = torch.where(torch.isinf(half), FROZEN_HALF_WIDTH, half)
+                conditioned[lo_key], conditioned[hi_key] = mid - half, mid + half
+        out[key] = conditioned
     return out

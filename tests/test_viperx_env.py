@@ -231,6 +231,25 @@ def test_env_config_builds_lerobot_envs() -> None:
     vec.close()
 
 
+def test_env_config_episode_length_is_the_episodes_length_past_the_tasks_own() -> None:
+    """--env.episode_length longer than the task's 300 steps: the env itself must not truncate at 300
+    (which would start a new scene mid-rollout under the vector env's autoreset)."""
+    from lerobot.envs.factory import make_env
+
+    from lerobot_egobridge.viperx.config import EgoBridgeViperXEnvConfig
+
+    cfg = EgoBridgeViperXEnvConfig(obs_type="state", quadrants=[0], episode_length=320)
+    vec = make_env(cfg, n_envs=1, use_async_envs=False)["egobridge_viperx"][0]
+    vec.reset(seed=[7])
+    action = np.zeros((1, 14), dtype=np.float32)  # any finite action: only the clock is checked
+    ends = []
+    for t in range(1, 321):
+        _, _, terminated, truncated, _ = vec.step(action)
+        ends += [t] if terminated[0] or truncated[0] else []
+    assert ends == [320]
+    vec.close()
+
+
 @pytest.mark.parametrize("name", ["egobridge_viperx.json", "egobridge_viperx_relay.json"])
 def test_env_presets_load(name: str) -> None:
     from pathlib import Path

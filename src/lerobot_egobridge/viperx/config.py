@@ -80,4 +80,5 @@ class EgoBridgeViperXEnvConfig(EnvConfig):
             "observation_height": self.observation_height,
             "observation_width": self.observation_width,
             "max_episode_steps": self.episode_length or TASKS[self.task][1],
+            "episode_length": self.episode_length,  # the env's own clock too: None is the task's length
         }

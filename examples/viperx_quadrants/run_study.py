@@ -148,7 +148,9 @@ def checkpoint(out: Path, method: str) -> Path:
     return out / "train" / slug(method) / "checkpoints" / "last" / "pretrained_model"
 
 
-def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int) -> Path:
+def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int, extra: tuple[str, ...] = ()) -> Path:
+    """One method's ``lerobot-train`` run at the scale's preset (``extra``: more of its arguments, for ablations
+    such as benchmarks/viperx_alpha_sweep.py); skipped when its checkpoint exists."""
     alignment, pairing, with_human = METHODS[method]
     run_dir = checkpoint(out, method).parents[2]
     cmd = [
@@ -157,7 +159,7 @@ def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int
         f"--policy.alignment={alignment}", f"--policy.pairing={pairing}", f"--steps={scale.steps}",
         f"--save_freq={scale.steps}",
         f"--log_freq={max(1, scale.steps // 30)}", f"--batch_size={scale.batch_size}", f"--seed={seed}",
-        f"--output_dir={run_dir}",
+        f"--output_dir={run_dir}", *extra,
     ]  # fmt: skip
     if with_human:
         cmd += ["--policy.human_repo_id=local/viperx_human", f"--policy.human_root={data['human']}"]

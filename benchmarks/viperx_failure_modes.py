@@ -4,8 +4,9 @@ the pad, or never lifted; and at which step the successes came.
 Rolls the checkpoint out on the first ``--seeds`` protocol seeds of the seen quadrants 0-2 (or
 ``--quadrants``), ``--batch`` envs at a time as the study's evaluation does, for ``--episode-length``
 steps, and tracks the cube: success step (``info["is_success"]``, first step), highest lift above its
-resting height, final height and horizontal travel. Episodes run past the study's 250 steps show
-whether its episode length cuts successes off. Prints a Markdown table; ``--out`` keeps every episode.
+resting height, height and horizontal travel at the end. LeRobot's vector env resets an episode inside the
+step that ends it, so "the end" is the cube after the episode's second-to-last step. Episodes run past the
+study's 250 steps show whether its episode length cuts successes off. Prints a Markdown table; ``--out`` keeps every episode.
 
     MUJOCO_GL=osmesa OMP_NUM_THREADS=1 python benchmarks/viperx_failure_modes.py \\
         --checkpoint outputs/viperx_study/cpu/train/target_only/checkpoints/last/pretrained_model \\
@@ -47,19 +48,25 @@ def roll(checkpoint: str, quadrants: list[int], n: int, length: int, batch: int,
             policy.reset()
             obs, _ = vec.reset(seed=padded)
             envs = [e.unwrapped for e in vec.envs]
-            start = [e.cube_position() for e in envs]
-            lift, success_at, final = np.zeros(batch), np.full(batch, -1), [None] * batch
+            quadrants = [int(e.episode.quadrant) for e in envs]
+            last = [e.cube_position() for e in envs]  # the cube after the episode's latest step but its final one
+            start = [c.copy() for c in last]
+            lift, success_at, done = np.zeros(batch), np.full(batch, -1), np.zeros(batch, dtype=bool)
             for t in range(length):
                 action = policy_action(policy, vec, obs, env_pre=env_pre, pre=pre, post=post, env_post=env_post)
-                obs, _, terminated, _, _ = vec.step(action)
+                obs, _, terminated, truncated, _ = vec.step(action)
                 for i, env in enumerate(envs):
-                    if success_at[i] < 0:  # the vector env resets a finished episode: stop tracking it
-                        lift[i] = max(lift[i], env.cube_position()[2] - TABLE_Z - CUBE_HALF)
-                        if terminated[i]:
-                            success_at[i], final[i] = t + 1, env.cube_position()
-            for i, env in enumerate(envs[: len(chunk)]):
-                cube = env.cube_position() if final[i] is None else final[i]
-                rows.append({"seed": chunk[i], "quadrant": int(env.episode.quadrant),
+                    if done[i]:
+                        continue
+                    if terminated[i] or truncated[i]:  # LeRobot's vector env has already reset it (same step)
+                        done[i] = True
+                        success_at[i] = t + 1 if terminated[i] else -1
+                        continue
+                    last[i] = env.cube_position()
+                    lift[i] = max(lift[i], last[i][2] - TABLE_Z - CUBE_HALF)
+            for i in range(len(chunk)):
+                cube = last[i]
+                rows.append({"seed": chunk[i], "quadrant": quadrants[i],
                              "success_step": int(success_at[i]), "max_lift_cm": 100 * float(lift[i]),
                              "final_height_cm": 100 * float(cube[2] - TABLE_Z - CUBE_HALF),
                              "travel_cm": 100 * float(np.linalg.norm(cube[:2] - start[i][:2]))})  # fmt: skip

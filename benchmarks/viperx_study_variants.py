@@ -9,9 +9,11 @@ study's own command (``run_study.train``: its scale, demos and preset, plus ``--
 ``variants.png`` under ``<study>/<scale>/variants/`` over every finished variant. A rerun skips what exists.
 One variant per invocation, so two can run side by side on two cores:
 
-    MUJOCO_GL=osmesa python benchmarks/viperx_study_variants.py --study outputs/viperx_study --method EgoBridge --alpha 0.2
-    MUJOCO_GL=osmesa python benchmarks/viperx_study_variants.py --study outputs/viperx_study --method "Target Only" --seed 1001
-    python benchmarks/viperx_study_variants.py --study outputs/viperx_study          # the table and plot only
+    MUJOCO_GL=osmesa python benchmarks/viperx_study_variants.py --study outputs/viperx_study \
+        --method EgoBridge --alpha 0.2
+    MUJOCO_GL=osmesa python benchmarks/viperx_study_variants.py --study outputs/viperx_study \
+        --method "Target Only" --seed 1001
+    python benchmarks/viperx_study_variants.py --study outputs/viperx_study   # the table and plot only
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ def finished_study(study, study_dir: Path, scale_name: str) -> dict:
 
 
 def variant_name(study, method: str, alpha: float | None, seed: int | None) -> str:
-    return study.slug(method) + (f"_alpha{alpha:g}" if alpha is not None else "") + (f"_seed{seed}" if seed else "")
+    return study.slug(method) + (f"_alpha{alpha:g}" if alpha is not None else "") + (
+        f"_seed{seed}" if seed is not None else "")
 
 
 def row(cells: dict, errors: dict, final_log: dict, settings: dict) -> dict:
@@ -85,23 +88,26 @@ def collect_rows(study, study_dir: Path, scale_name: str) -> list[dict]:
     preset_alpha = float(json.loads(study.preset_file(study.SCALES[scale_name]).read_text())["policy"]["alpha"])
     results = json.loads((study_dir / "results.json").read_text())
 
-    def alpha_of(method: str, alpha: float | None) -> float | None:  # Target Only: no human term to weigh
+    def alpha_of(method: str, folder: Path) -> float | None:  # Target Only: no human term to weigh
+        """The OT weight a run in ``folder`` trained with: its checkpoint's config, else this checkout's preset."""
         alignment, _, with_human = study.METHODS[method]
         if not with_human:
             return None
-        return alpha if alpha is not None else (0.0 if alignment == "none" else preset_alpha)
+        config = study.checkpoint(folder, method) / "config.json"
+        alpha = json.loads(config.read_text())["alpha"] if config.is_file() else preset_alpha
+        return 0.0 if alignment == "none" else float(alpha)
 
     rows = []
     for method in study.METHODS:
         if method in results["ours"]:
-            rows.append({"method": method, "alpha": alpha_of(method, None),
+            rows.append({"method": method, "alpha": alpha_of(method, study_dir),
                          "seed": pinned["seed"], "source": "study",
                          **row(results["ours"][method], results["action_error"][method],
                                results["training"][method]["final_log"], study.SETTINGS)})  # fmt: skip
     for path in sorted((study_dir / "variants").glob("*/result.json")):
         found = json.loads(path.read_text())
-        rows.append({"method": found["method"], "alpha": alpha_of(found["method"], found["alpha"]),
-                     "seed": found["seed"] or pinned["seed"],
+        rows.append({"method": found["method"], "alpha": alpha_of(found["method"], path.parent),
+                     "seed": pinned["seed"] if found["seed"] is None else found["seed"],
                      "source": "variant", **found["row"]})  # fmt: skip
     return rows
 

@@ -350,14 +350,16 @@ def test_the_interval_modes_freeze_and_floor_state_dimensions_as_mean_std_does(t
     lo, hi = torch.full((14,), -1.0), torch.full((14,), 1.0)  # half width 1 everywhere...
     lo[3], hi[3] = 0.3, 0.3 + 2e-4  # ...but a joint held still (half width 1e-4): frozen
     lo[5], hi[5] = 0.5, 0.54  # one barely moved (half width 0.02): widened to 0.1 about its midpoint, 0.52
+    lo[7], hi[7] = 0.1, 2.1  # an ordinary one whose midpoint -/+ half width is not lo in float32
     stats = {"observation.state": {lo_key: lo, hi_key: hi, "mean": torch.zeros(14), "std": torch.ones(14)},
              "action": {"mean": torch.zeros(14), "std": torch.ones(14)}}  # fmt: skip
     pre, post = make_egobridge_pre_post_processors(cfg, dataset_stats=stats)
-    state = torch.full((1, 14), 0.5)  # 0.2 rad off the frozen joint's value: 2000 widths away
+    state = torch.full((1, 14), 0.5)  # 0.2 rad off the frozen joint's value: 2000 half widths away
     out = pre({"observation.state": state})["observation.state"]
     expected = torch.full((1, 14), 0.5)  # 2 (x - lo) / (hi - lo) - 1 on [-1, 1]
     expected[0, 3] = 0.0
     expected[0, 5] = (0.5 - 0.52) / 0.1
+    expected[0, 7] = 2 * (0.5 - 0.1) / 2.0 - 1
     torch.testing.assert_close(out, expected, rtol=1e-5, atol=1e-5)
     assert float(out[0, 3]) == 0.0  # exactly: LeRobot's normaliser sees x - lo == (hi - lo) / 2
     plain, _ = make_egobridge_pre_post_processors(make_config(human_action=None, normalization_mapping=mapping,
@@ -369,7 +371,10 @@ def test_the_interval_modes_freeze_and_floor_state_dimensions_as_mean_std_does(t
     once = condition_state_stats(stats, features, 0.1, 0.01)
     twice = condition_state_stats(once, features, 0.1, 0.01)
     for key in (lo_key, hi_key, "std"):
-        torch.testing.assert_close(twice["observation.state"][key], once["observation.state"][key])
+        torch.testing.assert_close(twice["observation.state"][key], once["observation.state"][key], rtol=0, atol=0)
+    untouched = [i for i in range(14) if i not in (3, 5)]  # neither frozen nor widened: bounds bit for bit (7!)
+    assert torch.equal(once["observation.state"][lo_key][untouched], lo[untouched])
+    assert torch.equal(once["observation.state"][hi_key][untouched], hi[untouched])
     pre.save_pretrained(tmp_path)  # the checkpoint's normaliser keeps the conditioned interval
     post.save_pretrained(tmp_path)
     reloaded, _ = make_pre_post_processors(cfg, pretrained_path=str(tmp_path))

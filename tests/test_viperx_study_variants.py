@@ -35,6 +35,8 @@ def finished_study(study, root, seed: int = 7) -> None:
         "training": {"EgoBridge": {"final_log": {"robot_bc": 0.9, "latent_w2": 0.1, "latent_w2_scale_free": 3.0}},
                      "Co-train": {"final_log": {"robot_bc": 0.5}}},
     }))  # fmt: skip
+    study.checkpoint(root, "EgoBridge").mkdir(parents=True)  # the alpha it trained with, not the preset's
+    (study.checkpoint(root, "EgoBridge") / "config.json").write_text(json.dumps({"alpha": 0.5}))
 
 
 def fake_steps(study, monkeypatch) -> list:
@@ -43,6 +45,8 @@ def fake_steps(study, monkeypatch) -> list:
     def train(out, data, scale, method, seed, extra=()):
         calls.append((out.name, method, seed, extra, sorted(data), scale == study.SCALES["smoke"]))
         study.checkpoint(out, method).mkdir(parents=True)
+        alpha = next((float(a.split("=")[1]) for a in extra if a.startswith("--policy.alpha=")), 0.7)
+        (study.checkpoint(out, method) / "config.json").write_text(json.dumps({"alpha": alpha}))  # as trained
         return study.checkpoint(out, method)
 
     monkeypatch.setattr(study, "train", train)
@@ -67,7 +71,7 @@ def test_a_variant_trains_with_the_study_command_plus_its_change_and_is_tabled_a
                      ("cotrain_seed1001", "Co-train", 1001, (), demos, True)]  # fmt: skip
     table = variants.write_report(study, root, "smoke")
     rows = [line.split(" | ")[:4] for line in table.splitlines()[2:]]
-    assert rows == [["| EgoBridge", "0.7", "7", "study"], ["| Co-train", "0", "7", "study"],
+    assert rows == [["| EgoBridge", "0.5", "7", "study"], ["| Co-train", "0", "7", "study"],
                     ["| Co-train", "0", "1001", "variant"], ["| EgoBridge", "0.2", "7", "variant"]]  # fmt: skip
     variant = next(line for line in table.splitlines() if line.startswith("| EgoBridge | 0.2"))
     assert variant.count("50% [25, 75] (4)") == 2 and variant.endswith("| 1.25 | 1.25 | 0.2 | 0.3 (4) |")
@@ -90,3 +94,14 @@ def test_refuses_a_folder_of_another_scale_and_a_change_that_changes_nothing(var
     with pytest.raises(SystemExit, match="not a finished study at scale 'smoke'"):
         variants.run_variant(study, root, "smoke", "EgoBridge", 0.2, None)
     assert calls == [] and not (root / "variants").exists()
+
+
+def test_the_studys_train_passes_the_extra_arguments_to_lerobot_train(variants, tmp_path, monkeypatch):
+    study = variants.load_study()
+    seen = []
+    monkeypatch.setattr(study.study_folder, "train_once", lambda cmd, run_dir, log, timing, stale, steps: seen.append(cmd))
+    data = {"robot": tmp_path / "robot", "human": tmp_path / "human"}
+    study.train(tmp_path, data, study.SCALES["smoke"], "EgoBridge", 1001, extra=("--policy.alpha=0.2",))
+    (cmd,) = seen
+    assert cmd[0].endswith("lerobot-train") and "--policy.alpha=0.2" in cmd and "--seed=1001" in cmd
+    assert "--policy.alignment=joint_ot" in cmd and f"--policy.human_root={tmp_path / 'human'}" in cmd

@@ -150,7 +150,7 @@ def checkpoint(out: Path, method: str) -> Path:
 
 def train(out: Path, data: dict[str, Path], scale: Scale, method: str, seed: int, extra: tuple[str, ...] = ()) -> Path:
     """One method's ``lerobot-train`` run at the scale's preset (``extra``: more of its arguments, for ablations
-    such as benchmarks/viperx_alpha_sweep.py); skipped when its checkpoint exists."""
+    such as benchmarks/viperx_study_variants.py); skipped when its checkpoint exists."""
     alignment, pairing, with_human = METHODS[method]
     run_dir = checkpoint(out, method).parents[2]
     cmd = [

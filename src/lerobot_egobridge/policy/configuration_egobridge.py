@@ -92,7 +92,8 @@ class EgoBridgeConfig(PreTrainedConfig):
             ``state_freeze_ratio`` x its feature's largest is frozen (z = 0: the demos never vary it,
             so it has nothing to teach); every other one has its std raised to at least
             ``state_std_floor`` x the largest (``processor_egobridge.condition_state_stats``). Under
-            MIN_MAX and the quantile modes the same holds for the half width of the interval divided by.
+            MIN_MAX and the quantile modes the same holds for the half width of the [lo, hi] interval
+            the normaliser divides by.
             Both 0 = the paper's plain z-scores.
     Model (transformer backbone, appendix "Network Architecture"):
         chunk_size (k), n_action_steps, d_model (d), d_proj, stem_heads (D_stem), attn_head_dim

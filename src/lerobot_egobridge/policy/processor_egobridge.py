@@ -85,8 +85,10 @@ def condition_state_stats(
     The spread is the std (MEAN_STD) and the half width of each interval LeRobot's other modes divide
     by (min/max, q01/q99, q10/q90). A dimension whose spread is below ``freeze`` x m is frozen: std = inf,
     an interval of half width ``FROZEN_HALF_WIDTH``, so it normalises to 0 whatever the robot does. Every
-    other one is widened to at least ``floor`` x m (an interval about its midpoint). Idempotent (m is taken
-    over the unfrozen spreads), so stats that were conditioned once pass through unchanged.
+    other one is widened to at least ``floor`` x m (an interval about its midpoint); dimensions neither frozen
+    nor widened keep their stats exactly. Idempotent (m is taken over the unfrozen spreads), so stats that were
+    conditioned once pass through unchanged. The frozen half width needs float32 or wider inputs (LeRobot casts
+    the stats to the input's dtype; in float16 1e30 overflows).
     """
     out = dict(stats)
     for key, feature in features.items():
@@ -100,9 +102,12 @@ def condition_state_stats(
             if lo_key in conditioned and hi_key in conditioned:
                 lo = torch.as_tensor(conditioned[lo_key], dtype=torch.float32)
                 hi = torch.as_tensor(conditioned[hi_key], dtype=torch.float32)
-                mid, half = (lo + hi) / 2, (hi - lo) / 2
-                half = _condition_spread(torch.where(half >= FROZEN_HALF_WIDTH, torch.inf, half), floor, freeze)
-                half = torch.where(torch.isinf(half), FROZEN_HALF_WIDTH, half)
-                conditioned[lo_key], conditioned[hi_key] = mid - half, mid + half
+                spread = (hi - lo) / 2
+                spread = torch.where(spread >= FROZEN_HALF_WIDTH, torch.inf, spread)
+                half = _condition_spread(spread, floor, freeze)
+                changed = half != spread  # the others keep their bounds bit for bit
+                half, mid = torch.where(torch.isinf(half), FROZEN_HALF_WIDTH, half), (lo + hi) / 2
+                conditioned[lo_key] = torch.where(changed, mid - half, lo)
+                conditioned[hi_key] = torch.where(changed, mid + half, hi)
         out[key] = conditioned
     return out

@@ -75,8 +75,9 @@ SCALES = {
     "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1,
                    episode_length=8, probe_episodes=1),
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
-    # to stay inside the 2-hour budget (end to end: 4000 steps 92 min, 5000 104.5 min; 5500 a projected 121 min)
-    "cpu": Scale("egobridge_viperx_cpu", 60, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
+    # to stay inside the 2-hour budget (end to end: 4000 steps 92 min, 5000 104.5 min; 5500 a projected 121 min);
+    # 120 robot demos (40 a quadrant) since 60 left Target Only's grasp 1-2 cm off at a BC loss of 0.003
+    "cpu": Scale("egobridge_viperx_cpu", 120, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }
 METHODS = {  # name -> (alignment, pairing, uses human data)

@@ -40,7 +40,8 @@ def load_study():
 
 def finished_study(study, study_dir: Path, scale_name: str) -> dict:
     """The study folder's pinned settings, checked against this checkout's scale."""
-    pinned = json.loads((study_dir / "settings.json").read_text()) if (study_dir / "settings.json").is_file() else {}
+    settings = study_dir / "settings.json"
+    pinned = json.loads(settings.read_text()) if settings.is_file() else {}
     scale = study.SCALES[scale_name]
     if any(pinned.get(k) != v for k, v in asdict(scale).items()) or not (study_dir / "results.json").is_file():
         sys.exit(f"{study_dir}: not a finished study at scale {scale_name!r} of this checkout (settings.json)")
@@ -112,20 +113,17 @@ def collect_rows(study, study_dir: Path, scale_name: str) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict], settings: dict) -> str:
+def markdown(study, rows: list[dict]) -> str:
+    settings = study.SETTINGS
     lines = ["| Method | alpha | seed | source | " + " | ".join(f"{s} SR [95% CI] (n)" for s in settings) + " | "
              + " | ".join(f"{s} xyz err (cm)" for s in settings) + " | robot BC | latent W2 (scale-free) |",
              "|---|---|---|---|" + "---|" * (2 * len(settings) + 2)]  # fmt: skip
     for r in rows:
-        cells = [f"{100 * r[s]['success_rate']:.0f}% [{100 * r[s]['success_rate_ci'][0]:.0f}, "
-                 f"{100 * r[s]['success_rate_ci'][1]:.0f}] ({r[s]['n_episodes']})" for s in settings]  # fmt: skip
-        cells += [f"{r[s]['xyz_error_cm']:.2f}" for s in settings]
-        log = r["final_log"]
-        w2 = f"{log['latent_w2']:.3g} ({log['latent_w2_scale_free']:.3g})" if "latent_w2_scale_free" in log else "-"
-        bc = log.get("robot_bc", float("nan"))
+        cells = [study.sr_cell(r[s]) for s in settings] + [f"{r[s]['xyz_error_cm']:.2f}" for s in settings]
+        bc = r["final_log"].get("robot_bc", float("nan"))
         alpha = "-" if r["alpha"] is None else f"{r['alpha']:g}"
         lines.append(f"| {r['method']} | {alpha} | {r['seed']} | {r['source']} | " + " | ".join(cells)
-                     + f" | {bc:.3g} | {w2} |")  # fmt: skip
+                     + f" | {bc:.3g} | {study.w2_cell(r['final_log'])} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -163,7 +161,7 @@ def write_report(study, study_dir: Path, scale_name: str) -> str:
     folder = study_dir / "variants"
     folder.mkdir(exist_ok=True)
     write_json(folder / "variants.json", rows)
-    (folder / "variants.md").write_text(markdown(rows, study.SETTINGS))
+    (folder / "variants.md").write_text(markdown(study, rows))
     plot(rows, study.SETTINGS, folder / "variants.png")
     return (folder / "variants.md").read_text()
 

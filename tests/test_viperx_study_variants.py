@@ -74,7 +74,7 @@ def test_a_variant_trains_with_the_study_command_plus_its_change_and_is_tabled_a
     assert rows == [["| EgoBridge", "0.5", "7", "study"], ["| Co-train", "0", "7", "study"],
                     ["| Co-train", "0", "1001", "variant"], ["| EgoBridge", "0.2", "7", "variant"]]  # fmt: skip
     variant = next(line for line in table.splitlines() if line.startswith("| EgoBridge | 0.2"))
-    assert variant.count("50% [25, 75] (4)") == 2 and variant.endswith("| 1.25 | 1.25 | 0.2 | 0.3 (4) |")
+    assert variant.count("50.0% [25, 75] (4)") == 2 and variant.endswith("| 1.25 | 1.25 | 0.2 | 0.3 (4) |")
     assert table.splitlines()[3].endswith("| 0.5 | - |")  # the study's Co-train: no alignment figures
     assert json.loads((root / "variants" / "variants.json").read_text())[2]["seed"] == 1001
     assert (root / "variants" / "variants.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -239,6 +239,19 @@ def action_error(out: Path, ckpt: Path, data: dict[str, Path], method: str, sett
     return {k: full[k] for k in ("n_frames", "n_episodes", "xyz_error_cm")}
 
 
+def sr_cell(cell: dict) -> str:
+    """A success rate as every ViperX table writes it: ``36.0% [24, 50] (50)``, its 95% Wilson interval and n."""
+    lo, hi = cell["success_rate_ci"]
+    return f"{100 * cell['success_rate']:.1f}% [{100 * lo:.0f}, {100 * hi:.0f}] ({cell['n_episodes']})"
+
+
+def w2_cell(final_log: dict) -> str:
+    """Raw latent W2 with the scale-free figure in brackets; ``-`` for a run that logs no alignment figures."""
+    if "latent_w2_scale_free" not in final_log:
+        return "-"
+    return f"{final_log['latent_w2']:.3g} ({final_log['latent_w2_scale_free']:.3g})"
+
+
 def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
     lines = [
         f"# ViperX quadrant (behaviour generalisation) study, scale `{scale_name}`",
@@ -259,17 +272,9 @@ def markdown(summary: dict, scale_name: str, scale: Scale) -> str:
         "|---|" + "---|" * (2 * len(SETTINGS) + 5),
     ]
     for method in METHODS:
-        row = summary["ours"][method]
-        cells = []
-        for setting in SETTINGS:
-            cell = row[setting]
-            lo, hi = cell["success_rate_ci"]
-            cells.append(f"{100 * cell['success_rate']:.1f}% [{100 * lo:.0f}, {100 * hi:.0f}] ({cell['n_episodes']})")
-        for setting in SETTINGS:
-            cells.append(f"{summary['action_error'][method][setting]['xyz_error_cm']:.2f}")
-        log = summary["training"][method]["final_log"]
-        w2 = (f"{log['latent_w2']:.3g} ({log['latent_w2_scale_free']:.3g})" if "latent_w2_scale_free" in log
-              else "-")  # fmt: skip
+        cells = [sr_cell(summary["ours"][method][setting]) for setting in SETTINGS]
+        cells += [f"{summary['action_error'][method][setting]['xyz_error_cm']:.2f}" for setting in SETTINGS]
+        w2 = w2_cell(summary["training"][method]["final_log"])
         drawer, generalisation = PAPER[method]
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {drawer:.0f}% | {generalisation:.0f}% | {w2} | "
                      f"{summary['training'][method]['train_wall_s']} | {summary['training'][method]['steps_per_s']} |")

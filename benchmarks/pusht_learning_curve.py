@@ -33,6 +33,9 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=1000)
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--train-arg", action="append", default=[],
+                        help="an extra lerobot-train argument, e.g. --train-arg=--policy.optimizer_lr=0.0003 "
+                             "(repeatable)")
     args = parser.parse_args()
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -50,7 +53,8 @@ def main() -> None:
             subprocess.run([str(BIN / "lerobot-train"), f"--config_path={preset_path(args.preset)}",
                             "--dataset.repo_id=local/pusht_robot", f"--dataset.root={args.data}",
                             "--policy.alignment=none", f"--steps={args.steps}", f"--save_freq={args.every}",
-                            f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}", f"--output_dir={run_dir}"],
+                            f"--batch_size={args.batch_size}", f"--log_freq={max(1, args.every // 4)}",
+                            f"--output_dir={run_dir}", *args.train_arg],
                            check=True, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
         wall = time.time() - start
         timing.write_text(json.dumps({"train_wall_s": round(wall, 1), "steps_per_s": round(args.steps / wall, 3)}))
@@ -69,12 +73,14 @@ def main() -> None:
             report.write_text(json.dumps(evaluate_policy(str(ckpt), env_cfg, seeds).summary()))
         curve.append({"step": step, **json.loads(report.read_text())})
     still = run_actor_episodes({"pusher": "triangle"}, seeds, HoldStill, progress=False).summary()
-    result = {"preset": args.preset, "data": str(args.data), "batch_size": args.batch_size, "seeds": args.seeds,
+    result = {"preset": args.preset, "train_args": args.train_arg, "data": str(args.data),
+              "batch_size": args.batch_size, "seeds": args.seeds,
               "training": json.loads(timing.read_text()) if timing.is_file() else {}, "hold_still": still,
               "curve": curve}  # fmt: skip
     (args.out / "curve.json").write_text(json.dumps(result, indent=1))
-    lines = [f"Target Only, preset `{args.preset}`, batch {args.batch_size}, in-distribution, {args.seeds} protocol "
-             "seeds (Mean Reward: 95% bootstrap CI; SR: 95% Wilson)", "", "| step | Mean Reward | SR |", "|---|---|---|"]  # fmt: skip
+    lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, "
+             f"in-distribution, {args.seeds} protocol seeds (Mean Reward: 95% bootstrap CI; SR: 95% Wilson)", "",
+             "| step | Mean Reward | SR |", "|---|---|---|"]  # fmt: skip
     for row in [*curve, {"step": "hold still", **still}]:
         lo, hi = row["mean_reward_ci"]
         slo, shi = row["success_rate_ci"]

@@ -101,6 +101,80 @@ def test_collect_human_dataset(tmp_path: Path) -> None:
     np.testing.assert_array_equal(np.array(replay), action[first])
 
 
+@needs_gl
+def test_rollouts_in_processes_write_what_one_process_writes(tmp_path: Path) -> None:
+    """--workers 2 (spawned rollout processes, results written in order) against the one-process loop."""
+    tables = []
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        argv = ["--embodiment", "robot", "--quadrants", "0,2", "--episodes", "3", "--out", str(out),
+                "--repo-id", "local/vx", "--height", "24", "--width", "32", "--workers", str(workers)]  # fmt: skip
+        assert _run(argv) == 0
+        ds = _load(out, "local/vx")
+        table = ds.hf_dataset.with_format("numpy")
+        tables.append({key: np.stack(table[key]) for key in ("episode_index", "observation.state", "action")})
+        tables[-1]["tasks"] = sorted(ds.meta.tasks.index)
+        tables[-1]["last_ego"] = ds[len(ds) - 1]["observation.images.ego"].numpy()
+    assert tables[0]["tasks"] == tables[1]["tasks"] == ["quadrants/robot/q0", "quadrants/robot/q2"]
+    for key in ("episode_index", "observation.state", "action", "last_ego"):
+        np.testing.assert_array_equal(tables[0][key], tables[1][key], err_msg=key)
+
+
+class _InlinePool:
+    """multiprocessing's Pool, run in this process when a result is fetched (so a test's patches apply)."""
+
+    def __init__(self, workers, initializer, initargs) -> None:
+        self.jobs: list[tuple] = []
+
+    def apply_async(self, fn, args):
+        self.jobs.append(args[0])
+        return argparse.Namespace(get=lambda: fn(*args))
+
+    def terminate(self) -> None: ...
+
+    def join(self) -> None: ...
+
+
+def test_a_failed_try_discards_the_tries_run_ahead_so_seeds_and_quadrants_follow_the_one_process_rule(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lerobot_egobridge.viperx import collect as collect_module
+
+    failing = {10001, 10002, 10005}  # seeds the fake expert cannot solve
+
+    def fake_frames(env, seed, quadrant, perturb):
+        if seed in failing:
+            return None
+        state = np.zeros(14, dtype=np.float32)
+        state[:2] = seed, quadrant  # what was rolled out, readable back from the dataset
+        cams = {f"observation.images.{cam}": np.zeros((8, 8, 3), np.uint8) for cam in ("ego", "wrist_left", "wrist_right")}
+        return [{**cams, "observation.state": state, "action": state, "action.joints": state, "task": "t"}
+                for _ in range(2)]  # fmt: skip
+
+    pools = []
+    monkeypatch.setattr(collect_module, "episode_frames", fake_frames)
+    monkeypatch.setattr(collect_module, "_start_worker", lambda env_kwargs: None)
+    monkeypatch.setattr(collect_module.mp, "get_context", lambda method: argparse.Namespace(
+        Pool=lambda *a: pools.append(_InlinePool(*a)) or pools[-1]))  # fmt: skip
+    monkeypatch.setattr("lerobot_egobridge.viperx.env.ViperXEnv", lambda **kwargs: argparse.Namespace(close=lambda: None))
+    expected, kept, seed = [], 0, 10000  # the rule, written out: try t has seed 10000 + t, the next kept one's quadrant
+    while kept < 5:
+        if seed not in failing:
+            expected.append((seed, (0, 1, 2)[kept % 3]))
+            kept += 1
+        seed += 1
+    for workers in (1, 3):
+        out = tmp_path / f"w{workers}"
+        tried = collect_module.collect(out, "local/fake", "quadrants", "robot", 5, (0, 1, 2), 10000, 8, 8,
+                                       workers=workers)  # fmt: skip
+        assert tried == 8
+        table = _load(out, "local/fake").hf_dataset.with_format("numpy")
+        first = np.stack(table["observation.state"])[::2, :2]
+        assert [(int(s), int(q)) for s, q in first] == expected, workers
+    (pool,) = pools
+    assert len(pool.jobs) > 8  # tries were run ahead, and those after a failure rolled out again
+
+
 def test_collect_rejects_bad_input(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         _run(["--embodiment", "robot", "--quadrants", "0,7", "--episodes", "1", "--out", "x", "--repo-id", "a/b"])

@@ -109,7 +109,8 @@ def probe_name(setting: str) -> str:
 
 
 def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]:
-    """Robot (quadrants 0-2) and human (0-3) demos; both collections run at once when workers > 1."""
+    """Robot (quadrants 0-2) and human (0-3) demos; with workers > 1 both collections run at once and the robot
+    demos roll out in ``workers`` processes."""
     data = out / "data"
     data.mkdir(parents=True, exist_ok=True)
     jobs = {  # dataset -> (embodiment, episodes, quadrants, first seed)
@@ -128,6 +129,8 @@ def collect(out: Path, scale: Scale, workers: int, seed: int) -> dict[str, Path]
             "--out", str(data / name), "--repo-id", f"local/viperx_{name}",
             "--height", str(scale.height), "--width", str(scale.width), "--seed", str(first_seed),
         ]
+        if name == "robot":  # the long one (120 demos: 12.5 min in one process, 1.3 min for the 80 human ones)
+            cmd += ["--workers", str(max(1, workers))]
         pending.append((cmd, out / f"collect_{name}.log"))
     while pending:  # at most `workers` collections at once
         batch, pending = pending[: max(1, workers)], pending[max(1, workers) :]

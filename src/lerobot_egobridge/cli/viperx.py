@@ -35,6 +35,7 @@ def _collect(args: argparse.Namespace) -> int:
         args.width,
         args.overwrite,
         args.perturb_std,
+        args.workers,
     )
     print(f"wrote {args.episodes} {args.task}/{args.embodiment} episodes ({tried} seeds tried) to {args.out}")
     return 0
@@ -85,6 +86,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--perturb-std", type=float, default=0.0,
                    help="robot only: push the arms off the expert's path by this std (m) while recording, "
                         "so the demos show how to get back (default 0: the expert's own path)")
+    c.add_argument("--workers", type=positive_int, default=1,
+                   help="expert rollouts in this many processes (the same episodes as one; each process "
+                        "starts its own MuJoCo scene, so it pays off for long collections)")
     c.set_defaults(func=_collect)
 
     p = subparsers.add_parser(

@@ -14,13 +14,16 @@ Episode ``i`` uses seed ``--seed + i`` (human demos default to seeds of their ow
 above the robot's) and, for the quadrant task, target quadrant
 ``quadrants[i % len(quadrants)]`` (balanced); failed expert episodes are skipped and
 retried with the next seed. Only successful episodes are written, into a temp folder
-beside ``--out`` that is renamed into place when complete. ``--perturb-std`` (robot only) pushes
-the arms off the expert's path while recording (``experts.Perturbation``); the dataset's
-``action`` and ``action.joints`` stay the expert's own.
+beside ``--out`` that is renamed into place when complete. ``--workers N`` rolls the expert out in N
+spawned processes and writes the same episodes in the same order as one process does.
+``--perturb-std`` (robot only) pushes the arms off the expert's path while recording
+(``experts.Perturbation``); the dataset's ``action`` and ``action.joints`` stay the expert's own.
 """
 
 from __future__ import annotations
 
+import multiprocessing as mp
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +48,35 @@ def demo_frame(obs: dict, action: np.ndarray, info: dict, embodiment: str, task:
     return frame
 
 
+def episode_frames(env, seed: int, quadrant: int | None, perturb) -> list[dict] | None:
+    """One expert episode's frames, or None when the expert failed the scene."""
+    from lerobot_egobridge.viperx.experts import run_expert_episode
+
+    frames: list[dict] = []
+    ok = run_expert_episode(
+        env,
+        seed,
+        {"quadrant": quadrant} if quadrant is not None else None,
+        on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, env.embodiment, env.task_description)),
+        perturb=perturb,
+    )
+    return frames if ok else None
+
+
+_worker_env = None  # a rollout process's own env, made once by _start_worker
+
+
+def _start_worker(env_kwargs: dict) -> None:
+    global _worker_env
+    from lerobot_egobridge.viperx.env import ViperXEnv
+
+    _worker_env = ViperXEnv(**env_kwargs)
+
+
+def _worker_frames(job: tuple) -> list[dict] | None:
+    return episode_frames(_worker_env, *job)
+
+
 def collect(
     out: Path,
     repo_id: str,
@@ -57,11 +89,16 @@ def collect(
     width: int,
     overwrite: bool = False,
     perturb_std: float = 0.0,
+    workers: int = 1,
 ) -> int:
-    """Write ``episodes`` successful expert episodes; returns how many seeds were tried."""
+    """Write ``episodes`` successful expert episodes; returns how many seeds were tried.
+
+    With ``workers`` > 1 up to ``2 * workers`` tries run ahead, each on the guess that the tries before it
+    succeed (that guess fixes its quadrant); a failed try discards the guesses after it, so the seeds,
+    quadrants and order are exactly those of the one-process loop."""
     if task != "quadrants" and tuple(quadrants) != (0, 1, 2, 3):
         raise EgoBridgeError(f"--quadrants: only the quadrants task has quadrants (task is {task})")
-    from lerobot_egobridge.viperx.experts import Perturbation, run_expert_episode
+    from lerobot_egobridge.viperx.experts import Perturbation
 
     try:  # Perturbation owns the rule for its std
         perturb = Perturbation(std=perturb_std) if perturb_std != 0 else None
@@ -73,32 +110,41 @@ def collect(
 
     from lerobot_egobridge.viperx.env import ViperXEnv
 
-    env = ViperXEnv(
-        task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height, observation_width=width
-    )
+    workers = min(workers, episodes)  # a process more than episodes would only start a scene
+    env_kwargs = dict(task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height,
+                      observation_width=width)  # fmt: skip
     features = robot_features((height, width)) if embodiment == "robot" else human_features((height, width))
+    env = ViperXEnv(**env_kwargs) if workers == 1 else None
+    pool = mp.get_context("spawn").Pool(workers, _start_worker, (env_kwargs,)) if workers > 1 else None
+
+    def roll(job: tuple):
+        """A try's frames as a callable: rolled out now inline, or fetched later from the pool."""
+        if pool is None:
+            frames = episode_frames(env, *job)
+            return lambda: frames
+        return pool.apply_async(_worker_frames, (job,)).get
+
+    depth, limit = (2 * workers if pool else 1), ATTEMPTS_PER_EPISODE * episodes
+    ahead: deque = deque()  # the next tries, rolled out on the guess that every try before them succeeds
     tried = kept = 0
     try:
         with atomic_dir(out, overwrite=overwrite) as work:
             dataset = create_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True)
             bar = tqdm(total=episodes, desc=f"{task}/{embodiment} demos", unit="ep")
             while kept < episodes:
-                if tried >= ATTEMPTS_PER_EPISODE * episodes:
+                while len(ahead) < depth and tried + len(ahead) < limit:
+                    quadrant = quadrants[(kept + len(ahead)) % len(quadrants)] if task == "quadrants" else None
+                    ahead.append(roll((seed + tried + len(ahead), quadrant, perturb)))
+                if not ahead:
                     raise EgoBridgeError(
                         f"{out}: the {embodiment} expert solved only {kept} of {tried} {task} episodes "
                         f"(seeds from {seed}); {episodes} requested"
                     )
-                quadrant = quadrants[kept % len(quadrants)] if task == "quadrants" else None
-                frames: list[dict] = []
-                ok = run_expert_episode(
-                    env,
-                    seed + tried,
-                    {"quadrant": quadrant} if quadrant is not None else None,
-                    on_step=lambda o, a, i: frames.append(demo_frame(o, a, i, embodiment, env.task_description)),
-                    perturb=perturb,
-                )
+                frames = ahead.popleft()()
                 tried += 1
-                if ok:
+                if frames is None:
+                    ahead.clear()  # the tries run ahead guessed this one would succeed: their quadrants are wrong
+                else:
                     for frame in frames:
                         dataset.add_frame(frame)
                     save_episode(dataset)
@@ -108,5 +154,9 @@ def collect(
             bar.close()
             finalize(dataset)
     finally:
-        env.close()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+        if env is not None:
+            env.close()
     return tried

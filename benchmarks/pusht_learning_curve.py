@@ -78,7 +78,7 @@ def main() -> None:
               "training": json.loads(timing.read_text()) if timing.is_file() else {}, "hold_still": still,
               "curve": curve}  # fmt: skip
     (args.out / "curve.json").write_text(json.dumps(result, indent=1))
-    lines = [f"Target Only, preset `{args.preset}` {' '.join(args.train_arg)}, batch {args.batch_size}, "
+    lines = [f"Target Only, preset `{' '.join([args.preset, *args.train_arg])}`, batch {args.batch_size}, "
              f"in-distribution, {args.seeds} protocol seeds (Mean Reward: 95% bootstrap CI; SR: 95% Wilson)", "",
              "| step | Mean Reward | SR |", "|---|---|---|"]  # fmt: skip
     for row in [*curve, {"step": "hold still", **still}]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from concurrent.futures import Future
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")  # before anything imports mujoco
@@ -120,43 +121,60 @@ def test_rollouts_in_processes_write_what_one_process_writes(tmp_path: Path) -> 
         np.testing.assert_array_equal(tables[0][key], tables[1][key], err_msg=key)
 
 
-class _InlinePool:
-    """multiprocessing's Pool, run in this process when a result is fetched (so a test's patches apply)."""
+class _LazyPool:
+    """ProcessPoolExecutor's face, in this process: a try rolls out when its result is fetched (so the test's
+    fake expert applies), and a cancelled one never does."""
 
-    def __init__(self, workers, initializer, initargs) -> None:
-        self.jobs: list[tuple] = []
+    def __init__(self) -> None:
+        self.submitted: list[tuple] = []
+        self.ran: list[tuple] = []
 
-    def apply_async(self, fn, args):
-        self.jobs.append(args[0])
-        return argparse.Namespace(get=lambda: fn(*args))
+    def submit(self, fn, job):
+        pool, self.submitted = self, [*self.submitted, job]
 
-    def terminate(self) -> None: ...
+        class Lazy(Future):
+            def result(self, timeout=None):
+                if not self.done():
+                    pool.ran.append(job)
+                    self.set_result(fn(job))
+                return super().result(timeout)
 
-    def join(self) -> None: ...
+        return Lazy()
+
+    def shutdown(self, cancel_futures: bool = False) -> None: ...
 
 
-def test_a_failed_try_discards_the_tries_run_ahead_so_seeds_and_quadrants_follow_the_one_process_rule(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+@pytest.fixture
+def fake_expert(monkeypatch: pytest.MonkeyPatch):
+    """The expert fails the scenes of ``failing`` (a set the test fills); a kept episode's first state holds its
+    seed and quadrant. Returns (failing, pools made)."""
     from lerobot_egobridge.viperx import collect as collect_module
 
-    failing = {10001, 10002, 10005}  # seeds the fake expert cannot solve
+    failing: set[int] = set()
 
-    def fake_frames(env, seed, quadrant, perturb):
+    def frames(env, seed, quadrant, perturb):
         if seed in failing:
             return None
         state = np.zeros(14, dtype=np.float32)
-        state[:2] = seed, quadrant  # what was rolled out, readable back from the dataset
-        cams = {f"observation.images.{cam}": np.zeros((8, 8, 3), np.uint8) for cam in ("ego", "wrist_left", "wrist_right")}
+        state[:2] = seed, quadrant
+        cams = {f"observation.images.{c}": np.zeros((8, 8, 3), np.uint8) for c in ("ego", "wrist_left", "wrist_right")}
         return [{**cams, "observation.state": state, "action": state, "action.joints": state, "task": "t"}
                 for _ in range(2)]  # fmt: skip
 
-    pools = []
-    monkeypatch.setattr(collect_module, "episode_frames", fake_frames)
-    monkeypatch.setattr(collect_module, "_start_worker", lambda env_kwargs: None)
-    monkeypatch.setattr(collect_module.mp, "get_context", lambda method: argparse.Namespace(
-        Pool=lambda *a: pools.append(_InlinePool(*a)) or pools[-1]))  # fmt: skip
-    monkeypatch.setattr("lerobot_egobridge.viperx.env.ViperXEnv", lambda **kwargs: argparse.Namespace(close=lambda: None))
+    pools: list[_LazyPool] = []
+    monkeypatch.setattr(collect_module, "episode_frames", frames)
+    monkeypatch.setattr(collect_module, "rollout_pool", lambda workers, env_kwargs: pools.append(_LazyPool()) or pools[-1])
+    monkeypatch.setattr("lerobot_egobridge.viperx.env.ViperXEnv", lambda **kw: argparse.Namespace(close=lambda: None))
+    return failing, pools
+
+
+def test_a_failed_try_cancels_the_tries_run_ahead_so_seeds_and_quadrants_follow_the_one_process_rule(
+    tmp_path: Path, fake_expert
+) -> None:
+    from lerobot_egobridge.viperx.collect import collect
+
+    failing, pools = fake_expert
+    failing |= {10001, 10002, 10005}
     expected, kept, seed = [], 0, 10000  # the rule, written out: try t has seed 10000 + t, the next kept one's quadrant
     while kept < 5:
         if seed not in failing:
@@ -165,14 +183,23 @@ def test_a_failed_try_discards_the_tries_run_ahead_so_seeds_and_quadrants_follow
         seed += 1
     for workers in (1, 3):
         out = tmp_path / f"w{workers}"
-        tried = collect_module.collect(out, "local/fake", "quadrants", "robot", 5, (0, 1, 2), 10000, 8, 8,
-                                       workers=workers)  # fmt: skip
-        assert tried == 8
-        table = _load(out, "local/fake").hf_dataset.with_format("numpy")
-        first = np.stack(table["observation.state"])[::2, :2]
+        assert collect(out, "local/fake", "quadrants", "robot", 5, (0, 1, 2), 10000, 8, 8, workers=workers) == 8
+        first = np.stack(_load(out, "local/fake").hf_dataset.with_format("numpy")["observation.state"])[::2, :2]
         assert [(int(s), int(q)) for s, q in first] == expected, workers
     (pool,) = pools
-    assert len(pool.jobs) > 8  # tries were run ahead, and those after a failure rolled out again
+    assert len(pool.ran) == 8 < len(pool.submitted)  # tries ran ahead; those after a failure were cancelled
+
+
+def test_giving_up_is_the_same_with_processes_and_leaves_nothing(tmp_path: Path, fake_expert) -> None:
+    from lerobot_egobridge.viperx.collect import collect
+
+    failing, _ = fake_expert
+    failing |= set(range(10001, 10100))  # only the first scene is solved
+    for workers in (1, 3):
+        out = tmp_path / f"w{workers}"
+        with pytest.raises(EgoBridgeError, match=r"w\d: the robot expert solved only 1 of 6 quadrants episodes"):
+            collect(out, "local/fake", "quadrants", "robot", 2, (0, 1), 10000, 8, 8, workers=workers)
+        assert not out.exists() and not list(tmp_path.glob(f".w{workers}.partial-*"))
 
 
 def test_collect_rejects_bad_input(tmp_path: Path) -> None:

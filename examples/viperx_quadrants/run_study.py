@@ -345,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", choices=list(SCALES), default="smoke")
     parser.add_argument("--out", type=Path, default=Path("outputs/viperx_study"))
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                        help="> 1: collect the robot and human demos at once")
+                        help="> 1: collect the robot and human demos at once, the robot's in this many processes")
     parser.add_argument("--jobs", type=int, default=1,
                         help="worker processes of one thread each that share the cells (2 on a 2-core machine)")
     parser.add_argument("--threads", type=int, default=1,

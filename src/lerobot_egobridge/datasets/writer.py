@@ -18,7 +18,9 @@ small at sim frame sizes (benchmarks/sim_frame_fidelity.py).
 
 from __future__ import annotations
 
+import contextlib
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 from lerobot.configs.video import RGBEncoderConfig
@@ -57,6 +59,19 @@ def save_episode(dataset: LeRobotDataset) -> None:
     """Encode cameras one after another: LeRobot's parallel path forks the process while its
     image-writer threads are alive (unsafe, and no faster on a 2-core machine)."""
     dataset.save_episode(parallel_encoding=False)
+
+
+@contextlib.contextmanager
+def closed_on_error(dataset: LeRobotDataset) -> Iterator[LeRobotDataset]:
+    """On an error, close the dataset's writers at once, while its temp folder still exists: left to the
+    garbage collector, LeRobot flushes its buffered episode metadata later and re-creates the folder
+    that ``atomic_dir`` has removed."""
+    try:
+        yield dataset
+    except BaseException:
+        with contextlib.suppress(Exception):
+            dataset.finalize()
+        raise
 
 
 def finalize(dataset: LeRobotDataset) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
-from lerobot_egobridge.datasets.writer import create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.writer import closed_on_error, create_dataset, finalize, save_episode
 from lerobot_egobridge.errors import EgoBridgeError
 
 FPS = 10
@@ -150,11 +150,12 @@ class RolloutPool:
 
 def write_into(root: Path, repo_id: str, parts: list[tuple[Variant, int]], seed: int, pool: RolloutPool) -> None:
     """Write one LeRobotDataset at ``root`` holding ``parts`` (variant, episodes) in order."""
-    dataset = create_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher, rendered=True)
-    next_seed = seed
-    for variant, episodes in parts:
-        next_seed += _collect_into(dataset, variant, episodes, next_seed, pool)
-    finalize(dataset)
+    with closed_on_error(create_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher,
+                                        rendered=True)) as dataset:  # fmt: skip
+        next_seed = seed
+        for variant, episodes in parts:
+            next_seed += _collect_into(dataset, variant, episodes, next_seed, pool)
+        finalize(dataset)
 
 
 def write_dataset(

@@ -10,12 +10,12 @@ episodes train the same way:
 - human: ``observation.images.ego``, ``observation.state`` (6: hand xyz, left then right,
   ego frame), ``action`` (6: commanded hand xyz, ego frame); 50 fps.
 
-Episode ``i`` uses seed ``--seed + i`` (human demos default to seeds of their own, ``HUMAN_SEED_OFFSET``
-above the robot's) and, for the quadrant task, target quadrant
-``quadrants[i % len(quadrants)]`` (balanced); failed expert episodes are skipped and
-retried with the next seed. Only successful episodes are written, into a temp folder
-beside ``--out`` that is renamed into place when complete. ``--workers N`` rolls the expert out in N
-spawned processes and writes the same episodes in the same order as one process does.
+Try ``t`` uses seed ``--seed + t`` (human demos default to seeds of their own, ``HUMAN_SEED_OFFSET``
+above the robot's) and, for the quadrant task, the quadrant ``quadrants[k % len(quadrants)]`` where ``k``
+episodes are kept so far (balanced); a failed expert episode is skipped and the next seed tried for the
+same quadrant. Only successful episodes are written, into a temp folder beside ``--out`` that is renamed
+into place when complete. ``--workers N`` rolls the expert out in N spawned processes and writes the same
+episodes in the same order as one process does.
 ``--perturb-std`` (robot only) pushes the arms off the expert's path while recording
 (``experts.Perturbation``); the dataset's ``action`` and ``action.joints`` stay the expert's own.
 """
@@ -24,12 +24,14 @@ from __future__ import annotations
 
 import multiprocessing as mp
 from collections import deque
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
-from lerobot_egobridge.datasets.writer import create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.writer import closed_on_error, create_dataset, finalize, save_episode
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.rig import FPS, human_features, robot_features
 
@@ -77,6 +79,12 @@ def _worker_frames(job: tuple) -> list[dict] | None:
     return episode_frames(_worker_env, *job)
 
 
+def rollout_pool(workers: int, env_kwargs: dict) -> ProcessPoolExecutor:
+    """``workers`` spawned processes with a scene each; a process that dies breaks the pool (an error, not a hang)."""
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_start_worker,
+                               initargs=(env_kwargs,))  # fmt: skip
+
+
 def collect(
     out: Path,
     repo_id: str,
@@ -93,9 +101,9 @@ def collect(
 ) -> int:
     """Write ``episodes`` successful expert episodes; returns how many seeds were tried.
 
-    With ``workers`` > 1 up to ``2 * workers`` tries run ahead, each on the guess that the tries before it
-    succeed (that guess fixes its quadrant); a failed try discards the guesses after it, so the seeds,
-    quadrants and order are exactly those of the one-process loop."""
+    With ``workers`` > 1, ``workers + 1`` tries are in flight, each rolled out on the guess that the tries
+    before it succeed (the guess fixes its quadrant); a failed try cancels the guesses after it, so seeds,
+    quadrants and order are exactly those of one process."""
     if task != "quadrants" and tuple(quadrants) != (0, 1, 2, 3):
         raise EgoBridgeError(f"--quadrants: only the quadrants task has quadrants (task is {task})")
     from lerobot_egobridge.viperx.experts import Perturbation
@@ -110,53 +118,61 @@ def collect(
 
     from lerobot_egobridge.viperx.env import ViperXEnv
 
-    workers = min(workers, episodes)  # a process more than episodes would only start a scene
+    workers = min(workers, episodes)  # a process more than episodes would only build a scene
     env_kwargs = dict(task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height,
                       observation_width=width)  # fmt: skip
     features = robot_features((height, width)) if embodiment == "robot" else human_features((height, width))
-    env = ViperXEnv(**env_kwargs) if workers == 1 else None
-    pool = mp.get_context("spawn").Pool(workers, _start_worker, (env_kwargs,)) if workers > 1 else None
-
-    def roll(job: tuple):
-        """A try's frames as a callable: rolled out now inline, or fetched later from the pool."""
-        if pool is None:
-            frames = episode_frames(env, *job)
-            return lambda: frames
-        return pool.apply_async(_worker_frames, (job,)).get
-
-    depth, limit = (2 * workers if pool else 1), ATTEMPTS_PER_EPISODE * episodes
-    ahead: deque = deque()  # the next tries, rolled out on the guess that every try before them succeeds
+    guessed = task == "quadrants" and len(set(quadrants)) > 1  # else a try's quadrant cannot depend on the others
+    limit = ATTEMPTS_PER_EPISODE * episodes
+    ahead: deque[Future] = deque()  # tries tried, tried + 1, ...: the guess above
     tried = kept = 0
+    env = pool = None
+
+    def fill() -> None:
+        while len(ahead) < min(workers + 1 if pool else 1, episodes - kept) and tried + len(ahead) < limit:
+            quadrant = quadrants[(kept + len(ahead)) % len(quadrants)] if task == "quadrants" else None
+            job = (seed + tried + len(ahead), quadrant, perturb)
+            if pool is not None:
+                ahead.append(pool.submit(_worker_frames, job))
+            else:
+                ahead.append(Future())
+                ahead[-1].set_result(episode_frames(env, *job))
+
     try:
-        with atomic_dir(out, overwrite=overwrite) as work:
-            dataset = create_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True)
+        with atomic_dir(out, overwrite=overwrite) as work, closed_on_error(
+            create_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True)
+        ) as dataset:
+            env, pool = (ViperXEnv(**env_kwargs), None) if workers == 1 else (None, rollout_pool(workers, env_kwargs))
             bar = tqdm(total=episodes, desc=f"{task}/{embodiment} demos", unit="ep")
             while kept < episodes:
-                while len(ahead) < depth and tried + len(ahead) < limit:
-                    quadrant = quadrants[(kept + len(ahead)) % len(quadrants)] if task == "quadrants" else None
-                    ahead.append(roll((seed + tried + len(ahead), quadrant, perturb)))
+                fill()
                 if not ahead:
                     raise EgoBridgeError(
                         f"{out}: the {embodiment} expert solved only {kept} of {tried} {task} episodes "
                         f"(seeds from {seed}); {episodes} requested"
                     )
-                frames = ahead.popleft()()
+                try:
+                    frames = ahead.popleft().result()
+                except BrokenProcessPool as err:
+                    raise EgoBridgeError(f"{out}: a rollout process died ({err})") from None
                 tried += 1
-                if frames is None:
-                    ahead.clear()  # the tries run ahead guessed this one would succeed: their quadrants are wrong
-                else:
+                if frames is None and guessed:
+                    for later in ahead:  # they guessed this try would succeed: their quadrants are wrong
+                        later.cancel()
+                    ahead.clear()
+                elif frames is not None:
+                    kept += 1
+                    fill()  # the processes roll out while this episode is encoded
                     for frame in frames:
                         dataset.add_frame(frame)
                     save_episode(dataset)
-                    kept += 1
                     bar.update(1)
                 bar.set_postfix(tried=tried)
             bar.close()
             finalize(dataset)
     finally:
         if pool is not None:
-            pool.terminate()
-            pool.join()
+            pool.shutdown(cancel_futures=True)
         if env is not None:
             env.close()
     return tried

@@ -76,7 +76,8 @@ SCALES = {
                    episode_length=8, probe_episodes=1),
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
     # to stay inside the 2-hour budget (end to end: 4000 steps 92 min, 5000 104.5 min; 5500 a projected 121 min);
-    # 60 robot demos: a run with 120 (98 min) showed no gain (Target Only 36% against 16%, Co-train 16% against 36%)
+    # 60 robot demos: a run with 120 (98 min) did not show a gain (seen: Target Only 36% against 16%, overlapping
+    # intervals; Co-train 16% against 36%)
     "cpu": Scale("egobridge_viperx_cpu", 60, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }

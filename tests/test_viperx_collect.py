@@ -163,7 +163,11 @@ def fake_expert(monkeypatch: pytest.MonkeyPatch):
 
     pools: list[_LazyPool] = []
     monkeypatch.setattr(collect_module, "episode_frames", frames)
-    monkeypatch.setattr(collect_module, "rollout_pool", lambda workers, env_kwargs: pools.append(_LazyPool()) or pools[-1])
+    def pool(workers, env_kwargs):
+        pools.append(_LazyPool())
+        return pools[-1]
+
+    monkeypatch.setattr(collect_module, "rollout_pool", pool)
     monkeypatch.setattr("lerobot_egobridge.viperx.env.ViperXEnv", lambda **kw: argparse.Namespace(close=lambda: None))
     return failing, pools
 

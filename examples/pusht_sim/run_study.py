@@ -59,7 +59,7 @@ SCALES = {
                    analyze_samples=48),
     # 50 demos learn nothing, and 4000 steps x 5 methods at batch 32 + 32 took 2.4 h with --jobs 2; the preset's
     # batch 16 + 16 at learning rate 1e-3 learns faster per step (docs/benchmarks.md, "The learning rate")
-    "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=3000, batch_size=16, n_seeds=100, episode_length=300),
+    "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=16, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }
 METHODS = {  # name -> (alignment, uses human data)

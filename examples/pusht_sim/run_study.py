@@ -14,8 +14,9 @@
 Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
 ``cpu`` has the paper's demos (100 + 250) and its 100 seeds, with the cheap ``egobridge_pusht_cpu``
 network at its batch (16 + 16) and learning rate (1e-3), for 4000 steps: 83 min on a 2-core CPU with
-``--jobs 2``, where four of the five methods clearly beat holding still and none reaches the paper's
-rewards (docs/benchmarks.md); ``paper`` is the paper's sizes (130k steps) and needs a GPU.
+``--jobs 2``, where four of the five methods clearly beat holding still in-distribution and none
+reaches the paper's rewards (docs/benchmarks.md); ``paper`` is the paper's sizes (130k steps) and
+needs a GPU.
 
 ``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
 two-thread process on small tensors); they take trainings first, then evaluations, from a shared
@@ -58,7 +59,7 @@ SCALES = {
     "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
                    analyze_samples=48),
     # 50 demos learn nothing; 4000 steps x 5 methods at batch 32 + 32 and learning rate 1e-4 took 2.4 h with
-    # --jobs 2 and barely learnt; at the preset's 16 + 16 and 1e-3 they take 83 min and learn (docs/benchmarks.md)
+    # --jobs 2 and barely learnt; at the preset's 16 + 16 and 1e-3 they take 83 min, four of five learn a little
     "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=16, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }

@@ -29,7 +29,7 @@ def main() -> None:
 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_egobridge.datasets.writer import create_dataset, finalize, save_episode
+    from lerobot_egobridge.datasets.writer import new_dataset, save_episode
     from lerobot_egobridge.viperx.collect import demo_frame
     from lerobot_egobridge.viperx.env import ViperXEnv
     from lerobot_egobridge.viperx.experts import run_expert_episode
@@ -47,12 +47,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for rendered in (False, True):
             root = Path(tmp) / f"rendered_{rendered}"
-            dataset = create_dataset("local/fidelity", FPS, robot_features((args.height, args.width)), root,
-                                     "viperx_robot", rendered=rendered)  # fmt: skip
-            for frame in frames:
-                dataset.add_frame(dict(frame))  # add_frame consumes its dict
-            save_episode(dataset)
-            finalize(dataset)
+            with new_dataset("local/fidelity", FPS, robot_features((args.height, args.width)), root, "viperx_robot",
+                             rendered=rendered) as dataset:  # fmt: skip
+                for frame in frames:
+                    dataset.add_frame(dict(frame))  # add_frame consumes its dict
+                save_episode(dataset)
             stored = LeRobotDataset("local/fidelity", root=root)
             label = "rendered=True (4:4:4, crf 0)" if rendered else "recording default (4:2:0, crf 30)"
             for cam in CAMERAS:

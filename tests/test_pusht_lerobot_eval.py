@@ -10,7 +10,7 @@ from conftest import run_cli
 
 from lerobot_egobridge import cli
 from lerobot_egobridge.evaluation import evaluate_policy, load_checkpoint, policy_action, protocol_seeds
-from lerobot_egobridge.pusht.collect import RolloutPool, Variant, write_dataset
+from lerobot_egobridge.pusht.collect import Variant, write_dataset
 from lerobot_egobridge.pusht.config import EgoBridgePushtEnvConfig
 
 pytestmark = pytest.mark.slow
@@ -22,8 +22,7 @@ EPISODE_LENGTH = 15
 def checkpoint(tmp_path_factory):
     """A tiny ACT (no pretrained backbone) trained for 2 steps on 1 triangle expert episode."""
     root = tmp_path_factory.mktemp("pusht_e2e")
-    with RolloutPool(1) as pool:
-        write_dataset(root / "data", "local/pusht_robot", [(Variant("triangle", "white", "original"), 1)], 10000, pool)
+    write_dataset(root / "data", "local/pusht_robot", [(Variant("triangle", "white", "original"), 1)], 10000)
     result = run_cli([
         "lerobot-train", "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
         "--policy.pretrained_backbone_weights=null", "--policy.dim_model=32", "--policy.n_heads=2",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 from concurrent.futures import Future
+from functools import partial
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")  # before anything imports mujoco
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from lerobot_egobridge.cli import viperx as cli_viperx
+from lerobot_egobridge.datasets.rollouts import RolloutPool
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.scene import headless_gl_available
 
@@ -121,27 +123,30 @@ def test_rollouts_in_processes_write_what_one_process_writes(tmp_path: Path) -> 
         np.testing.assert_array_equal(tables[0][key], tables[1][key], err_msg=key)
 
 
-class _LazyPool:
-    """ProcessPoolExecutor's face, in this process: a try rolls out when its result is fetched (so the test's
-    fake expert applies), and a cancelled one never does."""
+class _RecordingPool(RolloutPool):
+    """The real pool with its one worker, this process: a try rolls out when its result is fetched (so the test's
+    fake expert applies) and a cancelled one never does. Records the tries submitted and those rolled out."""
 
-    def __init__(self) -> None:
+    def __init__(self, make_rollout, name: str) -> None:
         self.submitted: list[tuple] = []
+        self.futures: list[Future] = []
         self.ran: list[tuple] = []
 
-    def submit(self, fn, job):
-        pool, self.submitted = self, [*self.submitted, job]
+        def recorded():
+            rollout = make_rollout()
 
-        class Lazy(Future):
-            def result(self, timeout=None):
-                if not self.done():
-                    pool.ran.append(job)
-                    self.set_result(fn(job))
-                return super().result(timeout)
+            def run(job):
+                self.ran.append(job)
+                return rollout(job)
 
-        return Lazy()
+            return run
 
-    def shutdown(self, cancel_futures: bool = False) -> None: ...
+        super().__init__(1, recorded, name)
+
+    def submit(self, job):
+        self.submitted.append(job)
+        self.futures.append(super().submit(job))
+        return self.futures[-1]
 
 
 @pytest.fixture
@@ -161,10 +166,11 @@ def fake_expert(monkeypatch: pytest.MonkeyPatch):
         return [{**cams, "observation.state": state, "action": state, "action.joints": state, "task": "t"}
                 for _ in range(2)]  # fmt: skip
 
-    pools: list[_LazyPool] = []
+    pools: list[_RecordingPool] = []
     monkeypatch.setattr(collect_module, "episode_frames", frames)
-    def pool(workers, env_kwargs):
-        pools.append(_LazyPool())
+
+    def pool(workers, env_kwargs, name):
+        pools.append(_RecordingPool(partial(collect_module._SceneRollouts, env_kwargs), name))
         return pools[-1]
 
     monkeypatch.setattr(collect_module, "rollout_pool", pool)
@@ -190,8 +196,9 @@ def test_a_failed_try_cancels_the_tries_run_ahead_so_seeds_and_quadrants_follow_
         assert collect(out, "local/fake", "quadrants", "robot", 5, (0, 1, 2), 10000, 8, 8, workers=workers) == 8
         first = np.stack(_load(out, "local/fake").hf_dataset.with_format("numpy")["observation.state"])[::2, :2]
         assert [(int(s), int(q)) for s, q in first] == expected, workers
-    (pool,) = pools
-    assert len(pool.ran) == 8 < len(pool.submitted)  # tries ran ahead; those after a failure were cancelled
+    for pool in pools:  # tries ran ahead (one for one worker, three for three); those after a failure were cancelled
+        assert len(pool.ran) == 8 < len(pool.submitted)
+        assert all(f.cancelled() for job, f in zip(pool.submitted, pool.futures) if job not in pool.ran)
 
 
 def test_giving_up_is_the_same_with_processes_and_leaves_nothing(tmp_path: Path, fake_expert) -> None:

@@ -11,11 +11,10 @@ from lerobot_egobridge.evaluation import DEMO_SEED
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from lerobot_egobridge.pusht.collect import RolloutPool, Variant, write_dataset
+    from lerobot_egobridge.pusht.collect import Variant, write_dataset
 
     variant = Variant(args.pusher, args.background, args.t_shape)
-    with RolloutPool(args.workers) as pool:
-        write_dataset(Path(args.out), repo_id(args), [(variant, args.episodes)], args.seed, pool, args.overwrite)
+    write_dataset(Path(args.out), repo_id(args), [(variant, args.episodes)], args.seed, args.workers, args.overwrite)
     print(f"wrote {args.episodes} {variant.task} episodes to {args.out}")
     return 0
 

@@ -1,13 +1,14 @@
-"""The only code that creates and writes LeRobotDatasets: one writer (codec, episode saving),
-all-or-nothing output folders, parallel part datasets, the hub push, and the tiny synthetic
-datasets of the tests and the demo. Every collector and converter writes through here."""
+"""The only code that creates and writes LeRobotDatasets: one writer (codec, episode saving, closing),
+all-or-nothing output folders, parallel part datasets, the simulated collectors' expert-rollout
+processes, the hub push, and the tiny synthetic datasets of the tests and the demo. Every collector
+and converter writes through here."""
 
 _LAZY = {
-    "create_dataset": "writer",
+    "new_dataset": "writer",
     "save_episode": "writer",
-    "finalize": "writer",
     "atomic_dir": "atomic",
     "convert_to_dataset": "parts",
+    "RolloutPool": "rollouts",
     "push_dataset": "hub",
 }
 

@@ -13,9 +13,8 @@ from __future__ import annotations
 import json
 import multiprocessing
 import shutil
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
-from lerobot_egobridge.datasets.writer import CONVERSION_RECORD, create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.writer import CONVERSION_RECORD, new_dataset, save_episode
 from lerobot_egobridge.errors import EgoBridgeError
 
 # convert_one(job, dataset, show_progress) appends the job's episodes to an open dataset
@@ -41,23 +40,8 @@ class DatasetSpec:
 
 
 def _convert_part(convert_one: ConvertOne, job: Any, root: Path, spec: DatasetSpec, show_progress: bool = False) -> dict:
-    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, root, spec.robot_type, lossless=True)
-    with _finalized_on_failure(dataset):
-        summary = convert_one(job, dataset, show_progress)
-    finalize(dataset)
-    return summary
-
-
-@contextmanager
-def _finalized_on_failure(dataset: Any) -> Iterator[None]:
-    """On failure, let LeRobot's writer threads finish before the caller deletes the folder
-    (and keep the original error if finalizing a half-written dataset fails too)."""
-    try:
-        yield
-    except BaseException:
-        with suppress(Exception):
-            dataset.finalize()
-        raise
+    with new_dataset(spec.repo_id, spec.fps, spec.features, root, spec.robot_type, lossless=True) as dataset:
+        return convert_one(job, dataset, show_progress)
 
 
 def _append_part(root: Path, dataset: Any, spec: DatasetSpec) -> None:
@@ -187,11 +171,9 @@ def _convert_resumably(
 
     result = work / "result"
     shutil.rmtree(result, ignore_errors=True)  # an assembly a kill interrupted
-    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type)
-    with _finalized_on_failure(dataset):
+    with new_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type) as dataset:
         for part in tqdm(parts, desc="assembling", unit="rec"):
             _append_part(part, dataset, spec)
-    finalize(dataset)
     record = _finish_record(result, record, summaries_key, summaries)
     replaced = work / "replaced"
     shutil.rmtree(replaced, ignore_errors=True)  # left by a kill between the two renames
@@ -207,15 +189,11 @@ def convert_all(
 ) -> list[dict]:
     """Write ``work/result`` (finalized) from all jobs; summaries come back in job order."""
     result = work / "result"
-    dataset = create_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type)
     workers = max(1, min(workers, len(jobs)))
-    with _finalized_on_failure(dataset):
+    with new_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type) as dataset:
         if workers == 1:
-            summaries = [convert_one(job, dataset, True) for job in jobs]
-        else:
-            summaries = _convert_in_processes(jobs, convert_one, spec, work, workers, dataset)
-    finalize(dataset)
-    return summaries
+            return [convert_one(job, dataset, True) for job in jobs]
+        return _convert_in_processes(jobs, convert_one, spec, work, workers, dataset)
 
 
 def _convert_in_processes(

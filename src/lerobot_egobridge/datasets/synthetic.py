@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_egobridge.datasets.writer import create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.writer import new_dataset, save_episode
 
 ROBOT_FPS, HUMAN_FPS = 10, 15
 
@@ -41,10 +41,6 @@ def _image_feature(shape: tuple[int, int], use_videos: bool) -> dict:
     return {"dtype": "video" if use_videos else "image", "shape": (*shape, 3), "names": ["height", "width", "channels"]}
 
 
-def _create(repo_id: str, root: Path, fps: int, features: dict, use_videos: bool):
-    return create_dataset(repo_id, fps, features, root, lossless=not use_videos)
-
-
 def make_robot_dataset(
     root: str | Path,
     repo_id: str = "local/egobridge_synthetic_robot",
@@ -63,30 +59,29 @@ def make_robot_dataset(
         "observation.state": {"dtype": "float32", "shape": (14,), "names": None},
         "action": {"dtype": "float32", "shape": (14,), "names": None},
     }
-    dataset = _create(repo_id, Path(root), ROBOT_FPS, features, use_videos)
-    for _ in range(episodes):
-        goal = rng.uniform(-0.3, 0.3, size=6) + np.array([0, 0, 0.3, 0, 0, 0.3])
-        xyz = _reach(np.linspace(0, 1, frames), goal)
-        action = np.zeros((frames, 14), np.float32)
-        for arm in range(2):
-            action[:, 7 * arm : 7 * arm + 3] = xyz[:, 3 * arm : 3 * arm + 3]
-            action[:, 7 * arm + 3 : 7 * arm + 6] = rng.normal(0, 0.05, size=3)
-            action[:, 7 * arm + 6] = np.linspace(0, 1, frames) > 0.7
-        state = np.roll(action, 1, axis=0) + rng.normal(0, 0.01, size=action.shape).astype(np.float32)
-        ego = _render(xyz, image_shape, (40, 40, 60))
-        wrist = _render(xyz[:, ::-1].copy(), image_shape, (20, 60, 20))
-        for i in range(frames):
-            dataset.add_frame(
-                {
-                    "observation.images.ego": ego[i],
-                    "observation.images.wrist_left": wrist[i],
-                    "observation.state": state[i].astype(np.float32),
-                    "action": action[i],
-                    "task": "reach",
-                }
-            )
-        save_episode(dataset)
-    finalize(dataset)
+    with new_dataset(repo_id, ROBOT_FPS, features, Path(root), lossless=not use_videos) as dataset:
+        for _ in range(episodes):
+            goal = rng.uniform(-0.3, 0.3, size=6) + np.array([0, 0, 0.3, 0, 0, 0.3])
+            xyz = _reach(np.linspace(0, 1, frames), goal)
+            action = np.zeros((frames, 14), np.float32)
+            for arm in range(2):
+                action[:, 7 * arm : 7 * arm + 3] = xyz[:, 3 * arm : 3 * arm + 3]
+                action[:, 7 * arm + 3 : 7 * arm + 6] = rng.normal(0, 0.05, size=3)
+                action[:, 7 * arm + 6] = np.linspace(0, 1, frames) > 0.7
+            state = np.roll(action, 1, axis=0) + rng.normal(0, 0.01, size=action.shape).astype(np.float32)
+            ego = _render(xyz, image_shape, (40, 40, 60))
+            wrist = _render(xyz[:, ::-1].copy(), image_shape, (20, 60, 20))
+            for i in range(frames):
+                dataset.add_frame(
+                    {
+                        "observation.images.ego": ego[i],
+                        "observation.images.wrist_left": wrist[i],
+                        "observation.state": state[i].astype(np.float32),
+                        "action": action[i],
+                        "task": "reach",
+                    }
+                )
+            save_episode(dataset)
     return dataset
 
 
@@ -116,24 +111,23 @@ def make_human_dataset(
         features["action_is_pad"] = {"dtype": "bool", "shape": (precomputed_chunks,), "names": None}
     else:
         features["action"] = {"dtype": "float32", "shape": (6,), "names": None}
-    dataset = _create(repo_id, Path(root), HUMAN_FPS, features, use_videos)
-    for _ in range(episodes):
-        goal = rng.uniform(-0.3, 0.3, size=6) + np.array([0, 0, 0.3, 0, 0, 0.3])
-        xyz = _reach(np.linspace(0, 1.6, frames), goal).astype(np.float32)  # twice as fast, then holds
-        ego = _render(xyz, image_shape, (60, 40, 40))
-        for i in range(frames):
-            frame = {
-                "observation.images.ego": ego[i],
-                "observation.state": xyz[i],
-                "task": "reach",
-            }
-            if precomputed_chunks:
-                idx = i + 2 * (1 + np.arange(precomputed_chunks))
-                frame["action"] = xyz[np.minimum(idx, frames - 1)]
-                frame["action_is_pad"] = idx >= frames
-            else:
-                frame["action"] = xyz[i]
-            dataset.add_frame(frame)
-        save_episode(dataset)
-    finalize(dataset)
+    with new_dataset(repo_id, HUMAN_FPS, features, Path(root), lossless=not use_videos) as dataset:
+        for _ in range(episodes):
+            goal = rng.uniform(-0.3, 0.3, size=6) + np.array([0, 0, 0.3, 0, 0, 0.3])
+            xyz = _reach(np.linspace(0, 1.6, frames), goal).astype(np.float32)  # twice as fast, then holds
+            ego = _render(xyz, image_shape, (60, 40, 40))
+            for i in range(frames):
+                frame = {
+                    "observation.images.ego": ego[i],
+                    "observation.state": xyz[i],
+                    "task": "reach",
+                }
+                if precomputed_chunks:
+                    idx = i + 2 * (1 + np.arange(precomputed_chunks))
+                    frame["action"] = xyz[np.minimum(idx, frames - 1)]
+                    frame["action_is_pad"] = idx >= frames
+                else:
+                    frame["action"] = xyz[i]
+                dataset.add_frame(frame)
+            save_episode(dataset)
     return dataset

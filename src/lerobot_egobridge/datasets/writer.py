@@ -32,7 +32,8 @@ RENDERED_VIDEO = {"pix_fmt": "yuv444p", "crf": 0}
 """Encoder options for simulated demos, over RGBEncoderConfig's defaults (yuv420p, crf 30) kept for recordings."""
 
 
-def create_dataset(
+@contextlib.contextmanager
+def new_dataset(
     repo_id: str,
     fps: int,
     features: dict,
@@ -40,10 +41,15 @@ def create_dataset(
     robot_type: str | None = None,
     lossless: bool = False,
     rendered: bool = False,
-) -> LeRobotDataset:
+) -> Iterator[LeRobotDataset]:
+    """A new LeRobotDataset at ``root``, finalized when the block ends (:func:`_finalize`).
+
+    On an error its writers are closed at once, while the caller's temp folder still exists: left to the
+    garbage collector, LeRobot flushes its buffered episode metadata later and re-creates a folder that
+    ``atomic_dir`` has removed. A second error from closing a half-written dataset gives way to the first."""
     if lossless:
         features = {k: {**v, "dtype": "image"} if v["dtype"] == "video" else v for k, v in features.items()}
-    return LeRobotDataset.create(
+    dataset = LeRobotDataset.create(
         repo_id,
         fps=fps,
         features=features,
@@ -53,6 +59,13 @@ def create_dataset(
         rgb_encoder=None if lossless else RGBEncoderConfig(vcodec="h264", **(RENDERED_VIDEO if rendered else {})),
         image_writer_threads=4,
     )
+    try:
+        yield dataset
+    except BaseException:
+        with contextlib.suppress(Exception):
+            dataset.finalize()
+        raise
+    _finalize(dataset)
 
 
 def save_episode(dataset: LeRobotDataset) -> None:
@@ -61,20 +74,7 @@ def save_episode(dataset: LeRobotDataset) -> None:
     dataset.save_episode(parallel_encoding=False)
 
 
-@contextlib.contextmanager
-def closed_on_error(dataset: LeRobotDataset) -> Iterator[LeRobotDataset]:
-    """On an error, close the dataset's writers at once, while its temp folder still exists: left to the
-    garbage collector, LeRobot flushes its buffered episode metadata later and re-creates the folder
-    that ``atomic_dir`` has removed."""
-    try:
-        yield dataset
-    except BaseException:
-        with contextlib.suppress(Exception):
-            dataset.finalize()
-        raise
-
-
-def finalize(dataset: LeRobotDataset) -> None:
+def _finalize(dataset: LeRobotDataset) -> None:
     """Close the dataset's files; drop LeRobot's PNG staging folder once the videos hold its frames."""
     dataset.finalize()
     images = Path(dataset.root) / "images"

@@ -1,7 +1,7 @@
 """Push-T expert demos as LeRobotDatasets (the ``collect-pusht`` and ``collect-pusht-mixture`` verbs).
 
-Episodes are rolled out by the scripted expert in worker processes (seed order is
-kept, so a run is reproducible for a given ``--seed``), only successful ones are kept,
+Episodes are rolled out by the scripted expert in worker processes (``datasets.rollouts``; seed
+order is kept, so a run is reproducible for a given ``--seed``), only successful ones are kept,
 and the main process writes them through the plugin's dataset writer into a
 temp dir next to the target, renamed into place only when complete. Seeds start at
 ``DEMO_SEED``, above the evaluation protocol's [101, 9999], so demos never share an
@@ -10,16 +10,14 @@ initial state with the evaluation episodes.
 
 from __future__ import annotations
 
-import itertools
-import multiprocessing as mp
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
-from lerobot_egobridge.datasets.writer import closed_on_error, create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.rollouts import Rollout, RolloutPool
+from lerobot_egobridge.datasets.writer import new_dataset, save_episode
 from lerobot_egobridge.errors import EgoBridgeError
 
 FPS = 10
@@ -113,56 +111,29 @@ def _collect_into(dataset, variant: Variant, episodes: int, seed: int, pool) -> 
     return tried
 
 
-class RolloutPool:
-    """Expert rollouts in ``workers`` spawned processes, results in job order.
+def _expert_rollouts() -> Rollout:
+    """The pool's rollout: each Push-T episode builds its own env, as the variant changes between jobs."""
+    return rollout_expert
 
-    At most ``2 * workers`` jobs are in flight, so stopping early (enough successes)
-    wastes little work; ``workers=1`` runs inline, with no process start-up.
-    """
 
-    def __init__(self, workers: int) -> None:
-        self.workers = workers
-        self._pool = mp.get_context("spawn").Pool(workers) if workers > 1 else None
-
-    def __enter__(self) -> RolloutPool:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
-
-    def ordered(self, jobs: list[tuple[Variant, int]]):
-        if self._pool is None:
-            yield from map(rollout_expert, jobs)
-            return
-        pending: deque = deque()
-        todo = iter(jobs)
-        for job in itertools.islice(todo, 2 * self.workers):
-            pending.append(self._pool.apply_async(rollout_expert, (job,)))
-        while pending:
-            result = pending.popleft().get()
-            nxt = next(todo, None)
-            if nxt is not None:
-                pending.append(self._pool.apply_async(rollout_expert, (nxt,)))
-            yield result
+def rollout_pool(workers: int, name: str) -> RolloutPool:
+    """Expert episodes in ``workers`` spawned processes (one: in this process), results in job order."""
+    return RolloutPool(workers, _expert_rollouts, name)
 
 
 def write_into(root: Path, repo_id: str, parts: list[tuple[Variant, int]], seed: int, pool: RolloutPool) -> None:
     """Write one LeRobotDataset at ``root`` holding ``parts`` (variant, episodes) in order."""
-    with closed_on_error(create_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher,
-                                        rendered=True)) as dataset:  # fmt: skip
+    with new_dataset(repo_id, FPS, FEATURES, root, "pusht_" + parts[0][0].pusher, rendered=True) as dataset:
         next_seed = seed
         for variant, episodes in parts:
             next_seed += _collect_into(dataset, variant, episodes, next_seed, pool)
-        finalize(dataset)
 
 
 def write_dataset(
-    out: Path, repo_id: str, parts: list[tuple[Variant, int]], seed: int, pool: RolloutPool, overwrite: bool = False
+    out: Path, repo_id: str, parts: list[tuple[Variant, int]], seed: int, workers: int = 1, overwrite: bool = False
 ) -> None:
     """:func:`write_into` a folder that appears at ``out`` only when complete."""
-    with atomic_dir(Path(out), overwrite) as work:
+    with atomic_dir(Path(out), overwrite) as work, rollout_pool(workers, str(out)) as pool:
         write_into(work / "result", repo_id, parts, seed, pool)
 
 
@@ -179,7 +150,7 @@ def write_mixture(
     """The paper's Push-T data at ``scale``: ``out/robot`` and ``out/human`` (disjoint seed blocks),
     appearing together when both are complete; returns their episode counts."""
     robot, human = scaled(ROBOT_MIXTURE, scale), scaled(HUMAN_MIXTURE, scale)
-    with atomic_dir(Path(out), overwrite) as work, RolloutPool(workers) as pool:
+    with atomic_dir(Path(out), overwrite) as work, rollout_pool(workers, str(out)) as pool:
         write_into(work / "result" / "robot", f"{repo_prefix}_robot", robot, seed, pool)
         write_into(work / "result" / "human", f"{repo_prefix}_human", human, seed + HUMAN_SEED_OFFSET, pool)
     return sum(n for _, n in robot), sum(n for _, n in human)

@@ -22,16 +22,16 @@ episodes in the same order as one process does.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from collections import deque
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import Future
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
-from lerobot_egobridge.datasets.writer import closed_on_error, create_dataset, finalize, save_episode
+from lerobot_egobridge.datasets.rollouts import RolloutPool
+from lerobot_egobridge.datasets.writer import new_dataset, save_episode
 from lerobot_egobridge.errors import EgoBridgeError
 from lerobot_egobridge.viperx.rig import FPS, human_features, robot_features
 
@@ -65,24 +65,25 @@ def episode_frames(env, seed: int, quadrant: int | None, perturb) -> list[dict] 
     return frames if ok else None
 
 
-_worker_env = None  # a rollout process's own env, made once by _start_worker
+class _SceneRollouts:
+    """The pool's rollout: a ViperX scene built once per process; each job (seed, quadrant, perturbation) is one
+    episode."""
+
+    def __init__(self, env_kwargs: dict) -> None:
+        from lerobot_egobridge.viperx.env import ViperXEnv
+
+        self.env = ViperXEnv(**env_kwargs)
+
+    def __call__(self, job: tuple) -> list[dict] | None:
+        return episode_frames(self.env, *job)
+
+    def close(self) -> None:
+        self.env.close()
 
 
-def _start_worker(env_kwargs: dict) -> None:
-    global _worker_env
-    from lerobot_egobridge.viperx.env import ViperXEnv
-
-    _worker_env = ViperXEnv(**env_kwargs)
-
-
-def _worker_frames(job: tuple) -> list[dict] | None:
-    return episode_frames(_worker_env, *job)
-
-
-def rollout_pool(workers: int, env_kwargs: dict) -> ProcessPoolExecutor:
-    """``workers`` spawned processes with a scene each; a process that dies breaks the pool (an error, not a hang)."""
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_start_worker,
-                               initargs=(env_kwargs,))  # fmt: skip
+def rollout_pool(workers: int, env_kwargs: dict, name: str) -> RolloutPool:
+    """Expert episodes in ``workers`` spawned processes with a scene each (one: in this process)."""
+    return RolloutPool(workers, partial(_SceneRollouts, env_kwargs), name)
 
 
 def collect(
@@ -101,9 +102,9 @@ def collect(
 ) -> int:
     """Write ``episodes`` successful expert episodes; returns how many seeds were tried.
 
-    With ``workers`` > 1, ``workers + 1`` tries are in flight, each rolled out on the guess that the tries
-    before it succeed (the guess fixes its quadrant); a failed try cancels the guesses after it, so seeds,
-    quadrants and order are exactly those of one process."""
+    ``workers + 1`` tries are in flight, each rolled out on the guess that the tries before it succeed (the
+    guess fixes its quadrant); a failed try cancels the guesses after it, so seeds, quadrants and order are
+    exactly those of one process (whose one worker rolls a try out only when its result is fetched)."""
     if task != "quadrants" and tuple(quadrants) != (0, 1, 2, 3):
         raise EgoBridgeError(f"--quadrants: only the quadrants task has quadrants (task is {task})")
     from lerobot_egobridge.viperx.experts import Perturbation
@@ -116,8 +117,6 @@ def collect(
         raise EgoBridgeError("--perturb-std: only robot demos are perturbed (human demos vary by their own style)")
     from tqdm import tqdm
 
-    from lerobot_egobridge.viperx.env import ViperXEnv
-
     workers = min(workers, episodes)  # a process more than episodes would only build a scene
     env_kwargs = dict(task=task, embodiment=embodiment, quadrants=quadrants, observation_height=height,
                       observation_width=width)  # fmt: skip
@@ -126,53 +125,38 @@ def collect(
     limit = ATTEMPTS_PER_EPISODE * episodes
     ahead: deque[Future] = deque()  # tries tried, tried + 1, ...: the guess above
     tried = kept = 0
-    env = pool = None
 
-    def fill() -> None:
-        while len(ahead) < min(workers + 1 if pool else 1, episodes - kept) and tried + len(ahead) < limit:
+    def fill(pool: RolloutPool) -> None:
+        while len(ahead) < min(workers + 1, episodes - kept) and tried + len(ahead) < limit:
             quadrant = quadrants[(kept + len(ahead)) % len(quadrants)] if task == "quadrants" else None
-            job = (seed + tried + len(ahead), quadrant, perturb)
-            if pool is not None:
-                ahead.append(pool.submit(_worker_frames, job))
-            else:
-                ahead.append(Future())
-                ahead[-1].set_result(episode_frames(env, *job))
+            ahead.append(pool.submit((seed + tried + len(ahead), quadrant, perturb)))
 
-    try:
-        with atomic_dir(out, overwrite=overwrite) as work, closed_on_error(
-            create_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True)
-        ) as dataset:
-            env, pool = (ViperXEnv(**env_kwargs), None) if workers == 1 else (None, rollout_pool(workers, env_kwargs))
-            bar = tqdm(total=episodes, desc=f"{task}/{embodiment} demos", unit="ep")
-            while kept < episodes:
-                fill()
-                if not ahead:
-                    raise EgoBridgeError(
-                        f"{out}: the {embodiment} expert solved only {kept} of {tried} {task} episodes "
-                        f"(seeds from {seed}); {episodes} requested"
-                    )
-                try:
-                    frames = ahead.popleft().result()
-                except BrokenProcessPool as err:
-                    raise EgoBridgeError(f"{out}: a rollout process died ({err})") from None
-                tried += 1
-                if frames is None and guessed:
-                    for later in ahead:  # they guessed this try would succeed: their quadrants are wrong
-                        later.cancel()
-                    ahead.clear()
-                elif frames is not None:
-                    kept += 1
-                    fill()  # the processes roll out while this episode is encoded
-                    for frame in frames:
-                        dataset.add_frame(frame)
-                    save_episode(dataset)
-                    bar.update(1)
-                bar.set_postfix(tried=tried)
-            bar.close()
-            finalize(dataset)
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
-        if env is not None:
-            env.close()
+    with (
+        atomic_dir(out, overwrite=overwrite) as work,
+        rollout_pool(workers, env_kwargs, str(out)) as pool,
+        new_dataset(repo_id, FPS, features, work / "result", f"viperx_{embodiment}", rendered=True) as dataset,
+    ):
+        bar = tqdm(total=episodes, desc=f"{task}/{embodiment} demos", unit="ep")
+        while kept < episodes:
+            fill(pool)
+            if not ahead:
+                raise EgoBridgeError(
+                    f"{out}: the {embodiment} expert solved only {kept} of {tried} {task} episodes "
+                    f"(seeds from {seed}); {episodes} requested"
+                )
+            frames = pool.result(ahead.popleft())
+            tried += 1
+            if frames is None and guessed:
+                for later in ahead:  # they guessed this try would succeed: their quadrants are wrong
+                    later.cancel()
+                ahead.clear()
+            elif frames is not None:
+                kept += 1
+                fill(pool)  # the processes roll out while this episode is encoded
+                for frame in frames:
+                    dataset.add_frame(frame)
+                save_episode(dataset)
+                bar.update(1)
+            bar.set_postfix(tried=tried)
+        bar.close()
     return tried

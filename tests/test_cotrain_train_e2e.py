@@ -56,6 +56,17 @@ def test_target_only_without_human_dataset(synthetic_data, tmp_path):
     assert len(logs) == 2 and all("robot_bc" in log and "human_bc" not in log for log in logs)
 
 
+@pytest.mark.parametrize("human", ["human", None])
+def test_frame_caches_fill_after_the_policy_and_optimizer_are_built(synthetic_data, tmp_path, human):
+    """A setting that breaks the policy, its processors or its optimizer fails before minutes of decoding."""
+    output = _train(synthetic_data, tmp_path / "out", "--policy.cache_frames=true", human=human)
+    built = output.index("Creating optimizer and scheduler")
+    assert built < output.index("caching local/robot")
+    if human:
+        assert built < output.index("caching local/human")
+    assert len(_step_logs(output)) == 2
+
+
 def test_checkpoint_reloads_with_per_embodiment_normalisation_and_acts(synthetic_data, tmp_path):
     from lerobot.datasets import LeRobotDataset
     from lerobot.policies.factory import make_pre_post_processors

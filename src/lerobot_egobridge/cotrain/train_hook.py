@@ -27,6 +27,9 @@ _PATCHED_FLAG = "_egobridge_cotraining_hook"
 
 # (co-training dataset, batch size) made by the last dataset call, waiting for its sampler (one train() per process).
 _pending = None
+# Frame caches made by the dataset call, filled when the sampler is made: train() builds the policy, its
+# processors and optimizer in between, so a bad setting fails before minutes of decoding.
+_unfilled: list = []
 
 
 def _train_modules() -> list[ModuleType]:
@@ -73,7 +76,9 @@ def _datasets_hook(original):
 
             _check_cacheable(cfg)
             train, evaluation = original(cfg)  # target-only egobridge with its frames cached
-            return CachedItems(train, list(train.meta.camera_keys)).fill(f"caching {cfg.dataset.repo_id}"), evaluation
+            train = CachedItems(train, list(train.meta.camera_keys))
+            _unfilled.append((train, cfg.dataset.repo_id))
+            return train, evaluation
         if lerobot.__version__ != SUPPORTED_LEROBOT:
             raise RuntimeError(
                 f"lerobot-egobridge co-training supports lerobot=={SUPPORTED_LEROBOT}, found {lerobot.__version__}"
@@ -121,9 +126,8 @@ def _datasets_hook(original):
             human.repo_id,
             human.num_frames,
         )
-        if policy.cache_frames:  # after every start-up check, so a bad flag fails before minutes of decoding
-            robot_train.fill(f"caching {cfg.dataset.repo_id}")
-            human.fill(f"caching {human.repo_id}")
+        if policy.cache_frames:
+            _unfilled.extend([(robot_train, cfg.dataset.repo_id), (human, human.repo_id)])
         _pending = (dataset, cfg.batch_size)  # the sampler needs the batch size to keep a step free of repeats
         return dataset, robot_eval
 
@@ -158,6 +162,9 @@ def _check_action_mapping(policy: EgoBridgeConfig, robot_action_dim: int, human_
 def _sampler_hook(original):
     def episode_aware_sampler(*args, **kwargs):
         global _pending
+        while _unfilled:  # in the main process, before the DataLoader's workers start
+            cache, name = _unfilled.pop(0)
+            cache.fill(f"caching {name}")
         sampler = original(*args, **kwargs)
         if _pending is None:
             return sampler

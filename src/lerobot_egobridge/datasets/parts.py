@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from lerobot_egobridge.datasets.atomic import atomic_dir
 from lerobot_egobridge.datasets.writer import CONVERSION_RECORD, new_dataset, save_episode
-from lerobot_egobridge.errors import EgoBridgeError
+from lerobot_egobridge.errors import EgoBridgeError, process_death_named
 
 # convert_one(job, dataset, show_progress) appends the job's episodes to an open dataset
 # and returns a small JSON-able summary.
@@ -60,7 +60,10 @@ def _append_part(root: Path, dataset: Any, spec: DatasetSpec) -> None:
         frame = {"task": tasks[row["task_index"]]}
         for key in keys:
             ft = spec.features[key]
-            frame[key] = np.asarray(row[key], dtype=np.uint8 if ft["dtype"] == "video" else ft["dtype"])
+            if ft["dtype"] == "video":
+                frame[key] = np.asarray(row[key], dtype=np.uint8)
+            else:  # the table holds a (1,) feature as a scalar
+                frame[key] = np.asarray(row[key], dtype=ft["dtype"]).reshape(ft["shape"])
         dataset.add_frame(frame)
     if episode is not None:
         save_episode(dataset)
@@ -91,7 +94,7 @@ def convert_to_dataset(
     if resume:
         return _convert_resumably(out.absolute(), jobs, convert_one, spec, record, summaries_key, workers, overwrite)
     with atomic_dir(out, overwrite) as work:
-        summaries = convert_all(jobs, convert_one, spec, work, workers)
+        summaries = _convert_all(out.absolute(), jobs, convert_one, spec, work, workers)
         record = _finish_record(work / "result", record, summaries_key, summaries)
     return record
 
@@ -159,7 +162,10 @@ def _convert_resumably(
             _write_json(done[i], _convert_part(convert_one, jobs[i], parts[i], spec, show_progress=True))
     else:
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
+        with (
+            ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool,
+            process_death_named(str(out), "conversion"),
+        ):
             futures = {pool.submit(_convert_part, convert_one, jobs[i], parts[i], spec): i for i in pending}
             try:
                 for future in tqdm(as_completed(futures), total=len(futures), desc="recordings", unit="rec"):
@@ -184,24 +190,27 @@ def _convert_resumably(
     return record
 
 
-def convert_all(
-    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int
+def _convert_all(
+    out: Path, jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int
 ) -> list[dict]:
-    """Write ``work/result`` (finalized) from all jobs; summaries come back in job order."""
+    """Write ``work/result`` (finalized) from all jobs, for ``out``; summaries come back in job order."""
     result = work / "result"
     workers = max(1, min(workers, len(jobs)))
     with new_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type) as dataset:
         if workers == 1:
             return [convert_one(job, dataset, True) for job in jobs]
-        return _convert_in_processes(jobs, convert_one, spec, work, workers, dataset)
+        return _convert_in_processes(jobs, convert_one, spec, work, workers, dataset, out)
 
 
 def _convert_in_processes(
-    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any
+    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any, out: Path
 ) -> list[dict]:
     summaries = []
     # spawn: forking a process that already holds torch/codec threads is unsafe.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with (
+        ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool,
+        process_death_named(str(out), "conversion"),
+    ):
         futures: list[Future] = [
             pool.submit(_convert_part, convert_one, job, work / "parts" / f"{i:05d}", spec)
             for i, job in enumerate(jobs)

@@ -10,13 +10,12 @@ A process that dies is an error naming the collection, never a hang.
 from __future__ import annotations
 
 import multiprocessing as mp
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
 from typing import Any
 
-from lerobot_egobridge.errors import EgoBridgeError
+from lerobot_egobridge.errors import process_death_named
 
 Rollout = Callable[[Any], Any]
 """One try: a job (seed, scene options) in, a picklable result out."""
@@ -30,6 +29,8 @@ def _start(make_rollout: Callable[[], Rollout]) -> None:
 
 
 def _run(job: Any) -> Any:
+    if _rollout is None:  # only a process started by RolloutPool (whose initializer sets it) runs jobs
+        raise RuntimeError("a rollout job ran in a process that RolloutPool did not start")
     return _rollout(job)
 
 
@@ -73,31 +74,23 @@ class RolloutPool:
     def submit(self, job: Any) -> Future:
         if self._executor is None:
             return _Deferred(lambda: self._inline_rollout()(job))
-        with self._died():  # a pool that lost a process refuses new tries too
+        with process_death_named(self.name, "rollout"):  # a pool that lost a process refuses new tries too
             return self._executor.submit(_run, job)
 
     def result(self, future: Future) -> Any:
-        with self._died():
+        with process_death_named(self.name, "rollout"):
             return future.result()
-
-    @contextmanager
-    def _died(self) -> Iterator[None]:
-        """A dead rollout process becomes an error that names the collection."""
-        try:
-            yield
-        except BrokenProcessPool as err:
-            raise EgoBridgeError(f"{self.name}: a rollout process died ({err})") from None
 
     def ordered(self, jobs: Iterable[Any]) -> Iterator[Any]:
         """Results of ``jobs`` in order, ``2 * workers`` in flight: a caller that stops early wastes little."""
-        todo, pending, end = iter(jobs), [], object()
+        todo, pending, end = iter(jobs), deque(), object()
         try:
             while True:
                 while len(pending) < 2 * self.workers and (job := next(todo, end)) is not end:
                     pending.append(self.submit(job))
                 if not pending:
                     return
-                yield self.result(pending.pop(0))
+                yield self.result(pending.popleft())
         finally:
             for future in pending:
                 future.cancel()

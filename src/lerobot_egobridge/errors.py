@@ -18,10 +18,10 @@ class CoTrainingError(EgoBridgeError):
 
 
 @contextmanager
-def process_death_named(name: str, process: str) -> Iterator[None]:
+def process_death_named(name: str, kind: str) -> Iterator[None]:
     """A worker process that died (killed, out of memory, a crashed decoder or renderer) becomes one line
     naming what it worked on, not a traceback from deep inside ``concurrent.futures``."""
     try:
         yield
     except BrokenProcessPool as err:
-        raise EgoBridgeError(f"{name}: a {process} process died ({err})") from None
+        raise EgoBridgeError(f"{name}: a {kind} process died ({err})") from None

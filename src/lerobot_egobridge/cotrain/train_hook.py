@@ -14,6 +14,7 @@ import logging
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import lerobot
 
@@ -21,15 +22,19 @@ from lerobot_egobridge.cotrain.lerobot_pin import SUPPORTED_LEROBOT
 from lerobot_egobridge.errors import CoTrainingError
 from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig, pick_ego_camera
 
+if TYPE_CHECKING:
+    from lerobot_egobridge.cotrain.dataset import CoTrainingDataset
+    from lerobot_egobridge.cotrain.frame_cache import CachedItems
+
 TRAIN_MODULE = "lerobot.scripts.lerobot_train"
 HOOKED = ("make_train_eval_datasets", "EpisodeAwareSampler", "make_pre_post_processors")  # names swapped there
 _PATCHED_FLAG = "_egobridge_cotraining_hook"
 
 # (co-training dataset, batch size) made by the last dataset call, waiting for its sampler (one train() per process).
-_pending = None
-# Frame caches made by the dataset call, filled when the sampler is made: train() builds the policy, its
-# processors and optimizer in between, so a bad setting fails before minutes of decoding.
-_unfilled: list = []
+_pending: tuple[CoTrainingDataset, int] | None = None
+# (frame cache, dataset name) made by the dataset call, filled once the sampler is made: train() builds the
+# policy, its processors and its optimizer in between, so a bad setting fails before minutes of decoding.
+_unfilled: list[tuple[CachedItems, str]] = []
 
 
 def _train_modules() -> list[ModuleType]:
@@ -69,6 +74,8 @@ def _wants_cotraining(cfg) -> bool:
 def _datasets_hook(original):
     def make_train_eval_datasets(cfg):
         global _pending
+        _pending = None  # nothing left by an earlier train() in this process that failed before its sampler
+        _unfilled.clear()
         if not _wants_cotraining(cfg):
             if not (isinstance(getattr(cfg, "policy", None), EgoBridgeConfig) and cfg.policy.cache_frames):
                 return original(cfg)
@@ -161,31 +168,37 @@ def _check_action_mapping(policy: EgoBridgeConfig, robot_action_dim: int, human_
 
 def _sampler_hook(original):
     def episode_aware_sampler(*args, **kwargs):
-        global _pending
-        while _unfilled:  # in the main process, before the DataLoader's workers start
-            cache, name = _unfilled.pop(0)
+        sampler = _make_sampler(original, *args, **kwargs)
+        for cache, name in _unfilled:  # in this rank's process, before its DataLoader workers start
             cache.fill(f"caching {name}")
-        sampler = original(*args, **kwargs)
-        if _pending is None:
-            return sampler
-        from accelerate import PartialState
-
-        from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
-
-        (dataset, batch_size), _pending = _pending, None
-        human = dataset.human
-        episodes = human.episodes if human.episodes is not None else range(human.meta.total_episodes)
-        bounds = human.meta.episodes
-        return CoTrainingSampler(
-            sampler,
-            [bounds["dataset_from_index"][e] for e in episodes],
-            [bounds["dataset_to_index"][e] for e in episodes],
-            seed=kwargs.get("seed", 0),
-            window=batch_size * PartialState().num_processes,
-            human_absolute_to_relative=human.absolute_to_relative_idx,
-        )
+        _unfilled.clear()
+        return sampler
 
     return episode_aware_sampler
+
+
+def _make_sampler(original, *args, **kwargs):
+    """LeRobot's sampler, wrapped in a CoTrainingSampler when the last dataset call co-trains."""
+    global _pending
+    sampler = original(*args, **kwargs)
+    if _pending is None:
+        return sampler
+    from accelerate import PartialState
+
+    from lerobot_egobridge.cotrain.sampler import CoTrainingSampler
+
+    (dataset, batch_size), _pending = _pending, None
+    human = dataset.human
+    episodes = human.episodes if human.episodes is not None else range(human.meta.total_episodes)
+    bounds = human.meta.episodes
+    return CoTrainingSampler(
+        sampler,
+        [bounds["dataset_from_index"][e] for e in episodes],
+        [bounds["dataset_to_index"][e] for e in episodes],
+        seed=kwargs.get("seed", 0),
+        window=batch_size * PartialState().num_processes,
+        human_absolute_to_relative=human.absolute_to_relative_idx,
+    )
 
 
 def _processors_hook(original):

@@ -199,11 +199,11 @@ def _convert_all(
     with new_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type) as dataset:
         if workers == 1:
             return [convert_one(job, dataset, True) for job in jobs]
-        return _convert_in_processes(jobs, convert_one, spec, work, workers, dataset, out)
+        return _convert_in_processes(out, jobs, convert_one, spec, work, workers, dataset)
 
 
 def _convert_in_processes(
-    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any, out: Path
+    out: Path, jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any
 ) -> list[dict]:
     summaries = []
     # spawn: forking a process that already holds torch/codec threads is unsafe.

@@ -29,8 +29,6 @@ def _start(make_rollout: Callable[[], Rollout]) -> None:
 
 
 def _run(job: Any) -> Any:
-    if _rollout is None:  # only a process started by RolloutPool (whose initializer sets it) runs jobs
-        raise RuntimeError("a rollout job ran in a process that RolloutPool did not start")
     return _rollout(job)
 
 

@@ -58,9 +58,8 @@ class Scale:
 SCALES = {
     "smoke": Scale(0.02, "egobridge_pusht_tiny", steps=3, batch_size=4, n_seeds=2, episode_length=20,
                    analyze_samples=48),
-    # 50 demos learn nothing; 4000 steps x 5 methods at batch 32 + 32 took 2.4 h with --jobs 2; at 16 + 16 they
-    # took 83 min but batch 16 learnt less than 32 (docs/benchmarks.md), so: batch 32 + 32, as many steps as fit 2 h
-    "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=2800, batch_size=32, n_seeds=100, episode_length=300),
+    # 50 demos learn nothing; at batch 16 + 16 Target Only learnt less than at 32 + 32 (docs/benchmarks.md)
+    "cpu": Scale(1.0, "egobridge_pusht_cpu", steps=4000, batch_size=32, n_seeds=100, episode_length=300),
     "paper": Scale(1.0, "egobridge_pusht_paper", steps=130_000, batch_size=32, n_seeds=100, episode_length=300),
 }
 METHODS = {  # name -> (alignment, uses human data)

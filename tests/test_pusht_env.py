@@ -8,7 +8,7 @@ import numpy as np
 import pygame
 import pytest
 import shapely.affinity as sa
-from gym_pusht.envs.pusht import pymunk_to_shapely
+from gym_pusht.envs.pusht import PushTEnv, pymunk_to_shapely
 
 from lerobot_egobridge.pusht import config as pusht_config
 from lerobot_egobridge.pusht.env import BACKGROUNDS, TRIANGLE_FRICTION_MULTIPLIER, EgoBridgePushTEnv
@@ -196,3 +196,13 @@ def test_shipped_eval_configs_decode_to_the_papers_three_settings(name, backgrou
     assert type(cfg).__name__ == "EgoBridgePushtEnvConfig"
     assert (cfg.pusher, cfg.background, cfg.t_shape, cfg.episode_length) == ("triangle", background, t_shape, 300)
     assert data["eval"]["n_episodes"] == 100
+
+
+@pytest.mark.parametrize("pusher,background,t_shape", [("triangle", "purple", "mirrored"), ("circle", "white", "original")])
+def test_frames_are_gym_pusht_frames_of_the_same_screen(pusher, background, t_shape):
+    env = EgoBridgePushTEnv(pusher=pusher, background=background, t_shape=t_shape, obs_type="pixels")
+    env.reset(seed=5)
+    env.step(np.array(env.block.position) + 40)
+    screen = env._draw()
+    for size in ((96, 96), (84, 64), (512, 512)):
+        np.testing.assert_array_equal(env._get_img(screen, *size), PushTEnv._get_img(env, screen, *size))

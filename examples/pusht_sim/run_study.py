@@ -164,18 +164,22 @@ def evaluate(out: Path, ckpt: Path, scale: Scale, method: str, setting: str) -> 
 
 def work(out: Path, data: Path, scale: Scale, methods: list[str], seed: int) -> None:
     """One of ``--jobs`` workers: trainings first (the human-data ones before Target Only, as they cost twice
-    as much), then the evaluations whose checkpoint exists, until none is left."""
+    as much), then the evaluations whose checkpoint exists, until none is left; the hold-still reference
+    fills a wait for a checkpoint."""
     cells = [("train", m, "") for m in sorted(methods, key=lambda m: not METHODS[m][1])]
     cells += [("eval", m, s) for m in methods for s in SETTINGS]
+    cells += [("hold", "hold_still", s) for s in SETTINGS]
 
     def do(cell: tuple) -> None:
         kind, method, setting = cell
         if kind == "train":
             train(out, data, scale, method, seed)
-        else:
+        elif kind == "eval":
             evaluate(out, checkpoint(out, method), scale, method, setting)
+        else:
+            hold_still(out, scale, setting)
 
-    study_folder.work_cells(out, cells, lambda cell: cell[0] == "train" or checkpoint(out, cell[1]).is_dir(), do)
+    study_folder.work_cells(out, cells, lambda cell: cell[0] != "eval" or checkpoint(out, cell[1]).is_dir(), do)
 
 
 def _summary(report: dict) -> dict:

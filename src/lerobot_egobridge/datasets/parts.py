@@ -91,12 +91,12 @@ def convert_to_dataset(
     """
     if workers < 1:
         raise EgoBridgeError(f"--workers: must be >= 1, got {workers}")
-    if resume:
-        return _convert_resumably(out.absolute(), jobs, convert_one, spec, record, summaries_key, workers, overwrite)
-    with atomic_dir(out, overwrite) as work:
-        summaries = _convert_all(out.absolute(), jobs, convert_one, spec, work, workers)
-        record = _finish_record(work / "result", record, summaries_key, summaries)
-    return record
+    with process_death_named(str(out), "conversion"):  # a worker killed (out of memory, a signal)
+        if resume:
+            return _convert_resumably(out.absolute(), jobs, convert_one, spec, record, summaries_key, workers, overwrite)
+        with atomic_dir(out, overwrite) as work:
+            summaries = _convert_all(jobs, convert_one, spec, work, workers)
+            return _finish_record(work / "result", record, summaries_key, summaries)
 
 
 def _finish_record(result: Path, record: dict, summaries_key: str, summaries: list[dict]) -> dict:
@@ -162,10 +162,7 @@ def _convert_resumably(
             _write_json(done[i], _convert_part(convert_one, jobs[i], parts[i], spec, show_progress=True))
     else:
         ctx = multiprocessing.get_context("spawn")
-        with (
-            ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool,
-            process_death_named(str(out), "conversion"),
-        ):
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
             futures = {pool.submit(_convert_part, convert_one, jobs[i], parts[i], spec): i for i in pending}
             try:
                 for future in tqdm(as_completed(futures), total=len(futures), desc="recordings", unit="rec"):
@@ -191,26 +188,23 @@ def _convert_resumably(
 
 
 def _convert_all(
-    out: Path, jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int
+    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int
 ) -> list[dict]:
-    """Write ``work/result`` (finalized) from all jobs, for ``out``; summaries come back in job order."""
+    """Write ``work/result`` (finalized) from all jobs; summaries come back in job order."""
     result = work / "result"
     workers = max(1, min(workers, len(jobs)))
     with new_dataset(spec.repo_id, spec.fps, spec.features, result, spec.robot_type) as dataset:
         if workers == 1:
             return [convert_one(job, dataset, True) for job in jobs]
-        return _convert_in_processes(out, jobs, convert_one, spec, work, workers, dataset)
+        return _convert_in_processes(jobs, convert_one, spec, work, workers, dataset)
 
 
 def _convert_in_processes(
-    out: Path, jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any
+    jobs: Sequence[Any], convert_one: ConvertOne, spec: DatasetSpec, work: Path, workers: int, dataset: Any
 ) -> list[dict]:
     summaries = []
     # spawn: forking a process that already holds torch/codec threads is unsafe.
-    with (
-        ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool,
-        process_death_named(str(out), "conversion"),
-    ):
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures: list[Future] = [
             pool.submit(_convert_part, convert_one, job, work / "parts" / f"{i:05d}", spec)
             for i, job in enumerate(jobs)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pygame
 import pymunk
@@ -156,6 +157,14 @@ class EgoBridgePushTEnv(PushTEnv):
             pygame.draw.polygon(screen, pygame.Color("LightGreen"), points)
         self.space.debug_draw(draw_options)
         return screen
+
+    def _get_img(self, screen: pygame.Surface, width: int, height: int, render_action: bool = False) -> np.ndarray:
+        """gym-pusht's frame, read from the surface in one contiguous copy: its copy of the transposed
+        ``pixels3d`` view costs about 3x as much, and every observation of a rollout pays it."""
+        if render_action:  # the visualisation, with its action marker
+            return super()._get_img(screen, width, height, render_action)
+        rows = np.frombuffer(pygame.image.tobytes(screen, "RGB"), np.uint8)
+        return cv2.resize(rows.reshape(screen.get_height(), screen.get_width(), 3), (width, height))
 
     def block_keypoints(self) -> np.ndarray:
         """(8, 2) world coordinates of the block's rectangle corners (gym-pusht's keypoint order)."""

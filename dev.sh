@@ -54,7 +54,7 @@ export MUJOCO_GL=${MUJOCO_GL:-osmesa}
 cmd=${1:-help}; shift || true
 case "$cmd" in
   demo) setup; exec .venv/bin/python examples/pusht_sim/run_study.py --scale smoke "$@" ;;
-  test) setup; exec .venv/bin/python -m pytest -q -ra "$@" ;;
+  test) setup; exec .venv/bin/python -m pytest -q -ra --durations=15 "$@" ;;
   setup) setup ;;
   *) echo "usage: ./dev.sh demo | test [pytest args] | setup" >&2; exit 2 ;;
 esac

@@ -206,3 +206,7 @@ def test_frames_are_gym_pusht_frames_of_the_same_screen(pusher, background, t_sh
     screen = env._draw()
     for size in ((96, 96), (84, 64), (512, 512)):
         np.testing.assert_array_equal(env._get_img(screen, *size), PushTEnv._get_img(env, screen, *size))
+    noise = pygame.Surface((40, 24))  # not square, every channel its own: rows, columns and colours must not swap
+    pygame.surfarray.blit_array(noise, np.random.default_rng(0).integers(0, 256, (40, 24, 3), dtype=np.uint8))
+    for size in ((17, 9), (40, 24)):
+        np.testing.assert_array_equal(env._get_img(noise, *size), PushTEnv._get_img(env, noise, *size))

@@ -20,8 +20,9 @@ needs a GPU.
 
 ``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
 two-thread process on small tensors); they take trainings first, then evaluations, from a shared
-list. Every training and every evaluation is a cell saved when it finishes, so a rerun of the
-same command continues from the finished cells (an interrupted training restarts from scratch).
+list (the hold-still reference fills a wait for a checkpoint). Every training and every
+evaluation is a cell saved when it finishes, so a rerun of the same command continues from the
+finished cells (an interrupted training restarts from scratch).
 """
 
 from __future__ import annotations

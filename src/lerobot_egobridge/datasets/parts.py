@@ -91,7 +91,7 @@ def convert_to_dataset(
     """
     if workers < 1:
         raise EgoBridgeError(f"--workers: must be >= 1, got {workers}")
-    with process_death_named(str(out), "conversion"):  # a worker killed (out of memory, a signal)
+    with process_death_named(str(out.absolute()), "conversion"):  # a worker killed (out of memory, a signal)
         if resume:
             return _convert_resumably(out.absolute(), jobs, convert_one, spec, record, summaries_key, workers, overwrite)
         with atomic_dir(out, overwrite) as work:

@@ -13,10 +13,10 @@
 
 Scales: ``smoke`` runs in minutes on a laptop CPU (a check that the pipeline works, not a result);
 ``cpu`` has the paper's demos (100 + 250) and its 100 seeds, with the cheap ``egobridge_pusht_cpu``
-network at the paper's batch (32 + 32) and the preset's learning rate (1e-3), for 4000 steps: 124.5 min on a
-2-core CPU with ``--jobs 2``, where every method beats holding still in-distribution and none
-reaches the paper's rewards (docs/benchmarks.md); ``paper`` is the paper's sizes (130k steps) and
-needs a GPU.
+network at the paper's batch (32 + 32) and the preset's learning rate (1e-3), for 4000 steps: 80.5 min on a
+2-core CPU with ``--jobs 2`` (124.5 min in a first run with load beside it), where every method beats holding
+still in-distribution and none reaches the paper's rewards (docs/benchmarks.md); ``paper`` is the
+paper's sizes (130k steps) and needs a GPU.
 
 ``--jobs N`` runs N worker processes of one thread each (two one-thread processes beat one
 two-thread process on small tensors); they take trainings first, then evaluations, from a shared

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from conftest import BIN
 from lerobot_egobridge import cli
@@ -96,16 +95,17 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
             assert (whole / rel).read_bytes() == (killed / rel).read_bytes(), rel
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    # Decoded frames within 16 levels of each other. Two runs' videos of the same frames have differed by a
-    # few levels at some pixels (CI, 2026-12-20; the kept part and local re-encodes were identical on every
-    # retry, so the cause is not known). A dropped or shifted frame still fails wherever the frames it stands
-    # for differ by more than 32 levels at some pixel, as 90% of the sample's changing ego frames do (by >= 53).
+    # Decoded frames within 16 levels of each other. One CI run (2026-12-20) failed the earlier bound of 2 levels
+    # at frame 2; five reruns passed, and the kept lossless parts and re-encodes were identical on retry, so the
+    # cause is not known (the message now records the size). A dropped or shifted frame still fails where its
+    # neighbours differ by over 32 levels somewhere: in the sample, 90% of the changing ego frames (by >= 53).
     w, k = LeRobotDataset("local/whole", root=whole), LeRobotDataset("local/killed", root=killed)
     assert len(w) == len(k)
     for i in range(len(w)):
         a, b = w[i], k[i]
         for cam in w.meta.camera_keys:
-            assert (a[cam] - b[cam]).abs().max() <= 16 / 255, (i, cam)
+            levels = int(((a[cam] - b[cam]).abs() * 255).round().max())
+            assert levels <= 16, f"frame {i}, {cam}: decoded frames differ by up to {levels} levels"
     a, b = _frames(plain), _frames(killed)
     assert a.keys() == b.keys()
     for key in a:

@@ -82,8 +82,13 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
     assert "resuming: 1 of 3 recordings already converted" in out
     assert killed.is_dir() and not work.exists()
 
+    # The uninterrupted run in a fresh process too, as the resumed one: late in the full suite an in-process
+    # conversion's videos have differed from a fresh process's (CI, 2026-12-20, twice, by up to 34 levels;
+    # run alone, fresh processes wrote byte-identical videos; cause not found).
     whole = tmp_path / "whole"
-    assert _convert(samples, samples / "mcap", whole, "--resume") == 0
+    uninterrupted = _run_cli([*args, "--out", str(whole)])
+    _, err = uninterrupted.communicate(timeout=600)
+    assert uninterrupted.returncode == 0, err[-3000:]
     plain = tmp_path / "plain"
     assert _convert(samples, samples / "mcap", plain) == 0
     files = sorted(p.relative_to(whole) for p in whole.rglob("*") if p.is_file())
@@ -91,14 +96,13 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
     for rel in files:  # data and meta byte for byte (JSON: key order aside); videos by their decoded frames below
         if rel.suffix == ".json":
             assert json.loads((whole / rel).read_text()) == json.loads((killed / rel).read_text()), rel
-        elif rel.suffix != ".mp4":  # the mp4 bytes have differed between runs now and then (below)
+        elif rel.suffix != ".mp4":  # mp4s: by their decoded frames, below
             assert (whole / rel).read_bytes() == (killed / rel).read_bytes(), rel
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    # Decoded frames within 16 levels of each other. One CI run (2026-12-20) failed the earlier bound of 2 levels
-    # at frame 2; five reruns passed, and the kept lossless parts and re-encodes were identical on retry, so the
-    # cause is not known (the message now records the size). A dropped or shifted frame still fails where its
-    # neighbours differ by over 32 levels somewhere: in the sample, 90% of the changing ego frames (by >= 53).
+    # Decoded frames within 16 levels (a margin: fresh processes have written identical videos), which a dropped
+    # or shifted frame fails where its neighbours differ by over 32 levels: in the sample, 90% of the changing ego
+    # frames (by >= 53).
     w, k = LeRobotDataset("local/whole", root=whole), LeRobotDataset("local/killed", root=killed)
     assert len(w) == len(k)
     for i in range(len(w)):

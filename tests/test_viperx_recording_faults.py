@@ -61,6 +61,14 @@ def _run_cli(args: list[str]) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
 
 
+def _run_cli_to_end(args: list[str]) -> str:
+    """Run the CLI to its end; its stdout, once it exited 0."""
+    proc = _run_cli(args)
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err[-3000:]
+    return out
+
+
 def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(samples, tmp_path):
     args = ["convert-viperx", "--input", str(samples / "mcap"), "--extrinsics", str(samples / "extrinsics.json"),
             "--image-size", "48x64", "--resume"]  # fmt: skip
@@ -76,19 +84,14 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
     assert not killed.exists() and (work / "plan.json").is_file()
 
     # The rerun keeps the finished recording and converts the rest.
-    resumed = _run_cli([*args, "--out", str(killed)])
-    out, err = resumed.communicate(timeout=600)
-    assert resumed.returncode == 0, err[-3000:]
-    assert "resuming: 1 of 3 recordings already converted" in out
+    assert "resuming: 1 of 3 recordings already converted" in _run_cli_to_end([*args, "--out", str(killed)])
     assert killed.is_dir() and not work.exists()
 
     # The uninterrupted run in a fresh process too, as the resumed one: late in the full suite an in-process
     # conversion's videos have differed from a fresh process's (CI, 2026-12-20, twice, by up to 34 levels;
     # run alone, fresh processes wrote byte-identical videos; cause not found).
     whole = tmp_path / "whole"
-    uninterrupted = _run_cli([*args, "--out", str(whole)])
-    _, err = uninterrupted.communicate(timeout=600)
-    assert uninterrupted.returncode == 0, err[-3000:]
+    _run_cli_to_end([*args, "--out", str(whole)])
     plain = tmp_path / "plain"
     assert _convert(samples, samples / "mcap", plain) == 0
     files = sorted(p.relative_to(whole) for p in whole.rglob("*") if p.is_file())
@@ -100,9 +103,8 @@ def test_a_killed_conversion_resumes_to_the_dataset_an_uninterrupted_run_writes(
             assert (whole / rel).read_bytes() == (killed / rel).read_bytes(), rel
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    # Decoded frames within 16 levels (a margin: fresh processes have written identical videos), which a dropped
-    # or shifted frame fails where its neighbours differ by over 32 levels: in the sample, 90% of the changing ego
-    # frames (by >= 53).
+    # Decoded frames within 16 levels (a margin: fresh processes have written identical videos); a dropped or
+    # shifted frame still fails wherever it and the frame it stands for differ by more than 32 levels somewhere.
     w, k = LeRobotDataset("local/whole", root=whole), LeRobotDataset("local/killed", root=killed)
     assert len(w) == len(k)
     for i in range(len(w)):

@@ -10,6 +10,10 @@ Prints a Markdown table.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --data outputs/pusht_study/cpu/data --threads 1
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --rig viperx --threads 1
+    OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --rig viperx --presets egobridge_viperx_cpu \\
+        --variant chunk_size=50,n_action_steps=25
+
+``--variant`` times each preset a second time with those policy fields changed, in the same run.
 """
 
 from __future__ import annotations
@@ -52,9 +56,10 @@ RIGS = {
 }  # fmt: skip
 
 
-def build(preset: str, rig: Rig) -> tuple[EgoBridgePolicy, int]:
+def build(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridgePolicy, int]:
     raw = json.loads(preset_path(preset).read_text())
     fields = {k: v for k, v in raw["policy"].items() if k not in ("type", "normalization_mapping")}
+    fields |= changes or {}
     cfg = EgoBridgeConfig(**fields)
     cfg.input_features = {cam: PolicyFeature(FeatureType.VISUAL, rig.image) for cam in rig.robot_cameras}
     cfg.input_features["observation.state"] = PolicyFeature(FeatureType.STATE, (rig.robot_state,))
@@ -88,8 +93,8 @@ def timed(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def model_parts(preset: str, rig: Rig, repeats: int) -> dict[str, float]:
-    policy, b = build(preset, rig)
+def model_parts(preset: str, rig: Rig, repeats: int, changes: dict | None = None) -> dict[str, float]:
+    policy, b = build(preset, rig, changes)
     policy.train()
     model, data = policy.model, batch(policy, rig, b)
     robot_only = {k: v for k, v in data.items() if not k.startswith("observation.human.")}
@@ -150,6 +155,7 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=None, help="Push-T: a collect-pusht-mixture folder (robot/, human/)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--variant", default=None, help="policy fields to change, e.g. chunk_size=50,n_action_steps=25")
     args = parser.parse_args()
     if args.data is not None and args.rig != "pusht":
         parser.error("--data: the data parts are measured on Push-T datasets only")
@@ -162,6 +168,9 @@ def main() -> None:
         if args.data is not None:
             policy, b = build(preset, rig)
             rows[preset] |= data_parts(args.data, policy.config.chunk_size, b, args.repeats)
+        if args.variant:
+            changes = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.variant.split(","))}
+            rows[f"{preset} + {args.variant}"] = model_parts(preset, rig, args.repeats, changes)
     parts = ["data (decode)", "data (cached)", "encoder", "head", "alignment", "optimizer", "model_step",
              "model_step (Target Only)"]
     parts = [p for p in parts if all(p in r for r in rows.values())]

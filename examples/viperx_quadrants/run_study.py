@@ -23,11 +23,12 @@ runs two one-thread workers that share the cells (``cotrain.study_folder``).
 Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo per dataset, 2
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
-paper's chunk of 100 steps) on 60 robot + 80 human demos for 5000 steps. Its run end to end took
+paper's chunk of 100 steps, 75 of them executed before replanning) on 180 robot + 80 human demos for
+5000 steps. That scale is new (2026-12-20) and has not yet run end to end. Target Only alone, trained as
+the study trains it, made 74% and 70% of 50 seen-quadrant episodes with two seeds (docs/benchmarks.md,
+"Executing 75 of each chunk"). The last end-to-end run, at 60 robot demos and 50 actions executed, took
 104.5 min with ``--jobs 2`` on a 2-core CPU: 0 / 50 for every method in the held-out quadrant, and in the
-seen quadrants Co-train 36%, Target Only 16%, MSE pairing 12%, EgoBridge 4% (docs/benchmarks.md, "ViperX
-quadrant study"). Target Only at these sizes made 16-42% of 50 seen-quadrant episodes in four runs of
-4000-5000 steps, 46% and 68% in two 8000-step ones ("ViperX learning curve").
+seen quadrants Co-train 36%, Target Only 16%, MSE pairing 12%, EgoBridge 4% ("ViperX quadrant study").
 """
 
 from __future__ import annotations
@@ -75,10 +76,10 @@ SCALES = {
     "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1,
                    episode_length=8, probe_episodes=1),
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
-    # to stay inside the 2-hour budget (end to end: 4000 steps 92 min, 5000 104.5 min; 5500 a projected 121 min);
-    # 60 robot demos: a run with 120 (98 min) did not show a gain (seen: Target Only 36% against 16%, overlapping
-    # intervals; Co-train 16% against 36%)
-    "cpu": Scale("egobridge_viperx_cpu", 60, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
+    # to stay inside the 2-hour budget (end to end at 60 demos: 4000 steps 92 min, 5000 104.5 min; 5500 a projected
+    # 121 min); 180 robot demos: with the preset's 75 actions a chunk, Target Only made 74% and 70% (two seeds)
+    # against 52% and 82% with 60, the lower of the two seeds higher
+    "cpu": Scale("egobridge_viperx_cpu", 180, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }
 METHODS = {  # name -> (alignment, pairing, uses human data)

@@ -11,9 +11,10 @@ Prints a Markdown table.
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --data outputs/pusht_study/cpu/data --threads 1
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --rig viperx --threads 1
     OMP_NUM_THREADS=1 python benchmarks/bench_train_step.py --rig viperx --presets egobridge_viperx_cpu \\
-        --variant chunk_size=50,n_action_steps=25
+        --variant chunk_size=50 --variant n_action_steps=25
 
-``--variant`` times each preset a second time with those policy fields changed, in the same run.
+``--variant FIELD=JSON`` (repeatable) times each preset a second time with those policy fields changed, in the
+same run, so the two rows share the machine's state.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import argparse
 import json
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import torch
@@ -58,9 +59,9 @@ RIGS = {
 
 def build(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridgePolicy, int]:
     raw = json.loads(preset_path(preset).read_text())
-    fields = {k: v for k, v in raw["policy"].items() if k not in ("type", "normalization_mapping")}
-    fields |= changes or {}
-    cfg = EgoBridgeConfig(**fields)
+    policy_fields = {k: v for k, v in raw["policy"].items() if k not in ("type", "normalization_mapping")}
+    policy_fields |= changes or {}
+    cfg = EgoBridgeConfig(**policy_fields)
     cfg.input_features = {cam: PolicyFeature(FeatureType.VISUAL, rig.image) for cam in rig.robot_cameras}
     cfg.input_features["observation.state"] = PolicyFeature(FeatureType.STATE, (rig.robot_state,))
     cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (rig.robot_action,))}
@@ -155,10 +156,20 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=None, help="Push-T: a collect-pusht-mixture folder (robot/, human/)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--variant", default=None, help="policy fields to change, e.g. chunk_size=50,n_action_steps=25")
+    parser.add_argument("--variant", action="append", default=[],
+                        help="FIELD=JSON, a policy field to change in a second row per preset (repeatable)")
     args = parser.parse_args()
     if args.data is not None and args.rig != "pusht":
         parser.error("--data: the data parts are measured on Push-T datasets only")
+    if args.data is not None and args.variant:
+        parser.error("--variant times the model parts only; leave out --data")
+    try:
+        changes = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.variant)}
+    except ValueError:
+        parser.error(f"--variant takes FIELD=JSON (e.g. chunk_size=50), got {args.variant}")
+    unknown = set(changes) - {f.name for f in fields(EgoBridgeConfig)}
+    if unknown:
+        parser.error(f"--variant: {', '.join(sorted(unknown))} is not an egobridge policy field")
     rig = RIGS[args.rig]
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -168,9 +179,8 @@ def main() -> None:
         if args.data is not None:
             policy, b = build(preset, rig)
             rows[preset] |= data_parts(args.data, policy.config.chunk_size, b, args.repeats)
-        if args.variant:
-            changes = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.variant.split(","))}
-            rows[f"{preset} + {args.variant}"] = model_parts(preset, rig, args.repeats, changes)
+        if changes:
+            rows[f"{preset} + {', '.join(args.variant)}"] = model_parts(preset, rig, args.repeats, changes)
     parts = ["data (decode)", "data (cached)", "encoder", "head", "alignment", "optimizer", "model_step",
              "model_step (Target Only)"]
     parts = [p for p in parts if all(p in r for r in rows.values())]

@@ -78,7 +78,8 @@ SCALES = {
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
     # to stay inside the 2-hour budget (end to end at 60 demos: 4000 steps 92 min, 5000 104.5 min; 5500 a projected
     # 121 min); 180 robot demos: with the preset's 75 actions a chunk, Target Only made 74% and 70% (two seeds)
-    # against 52% and 82% with 60, the lower of the two seeds higher
+    # against 52% and 82% with 60: the lower seed higher, the means alike, so not shown to help; taken for the
+    # lower seed's margin at ~5 min more collection and ~3 min more cache fill a training
     "cpu": Scale("egobridge_viperx_cpu", 180, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }

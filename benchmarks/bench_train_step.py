@@ -23,7 +23,7 @@ import argparse
 import json
 import statistics
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -163,13 +163,12 @@ def main() -> None:
         parser.error("--data: the data parts are measured on Push-T datasets only")
     if args.data is not None and args.variant:
         parser.error("--variant times the model parts only; leave out --data")
+    from policy_fields import parse_policy_fields  # benchmarks/ is on sys.path when a script of it runs
+
     try:
-        changes = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.variant)}
-    except ValueError:
-        parser.error(f"--variant takes FIELD=JSON (e.g. chunk_size=50), got {args.variant}")
-    unknown = set(changes) - {f.name for f in fields(EgoBridgeConfig)}
-    if unknown:
-        parser.error(f"--variant: {', '.join(sorted(unknown))} is not an egobridge policy field")
+        changes = parse_policy_fields(args.variant, "--variant")
+    except ValueError as err:
+        parser.error(str(err))
     rig = RIGS[args.rig]
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)

@@ -96,17 +96,12 @@ def main() -> None:
                              "--act-arg=n_action_steps=1 --act-arg=temporal_ensemble_coeff=0.01 (repeatable; "
                              "reports and curve files get a suffix, so one training serves several)")
     args = parser.parse_args()
+    from policy_fields import parse_policy_fields  # benchmarks/ is on sys.path when a script of it runs
+
     try:
-        act = dict(sorted((k, json.loads(v)) for k, v in (a.split("=", 1) for a in args.act_arg)))
-    except ValueError:
-        sys.exit(f"--act-arg takes FIELD=JSON (e.g. n_action_steps=1), got {args.act_arg}")
-    from dataclasses import fields
-
-    from lerobot_egobridge.policy.configuration_egobridge import EgoBridgeConfig
-
-    unknown = set(act) - {f.name for f in fields(EgoBridgeConfig)}
-    if unknown:  # before a training of an hour, not after it
-        sys.exit(f"--act-arg: {', '.join(sorted(unknown))} is not an egobridge policy field")
+        act = parse_policy_fields(args.act_arg, "--act-arg")
+    except ValueError as err:
+        sys.exit(str(err))
     tag = "".join(f"__{k}={v}" for k, v in act.items())
     os.environ.setdefault("MUJOCO_GL", "osmesa")
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}

@@ -24,11 +24,9 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
 paper's chunk of 100 steps, 75 of them executed before replanning) on 180 robot + 80 human demos for
-5000 steps. That scale is new (2026-12-20) and has not yet run end to end. Target Only alone, trained as
-the study trains it, made 74%, 70% and 92% of 50 seen-quadrant episodes with three seeds (docs/benchmarks.md,
-"Executing 75 of each chunk"). The last end-to-end run, at 60 robot demos and 50 actions executed, took
-104.5 min with ``--jobs 2`` on a 2-core CPU: 0 / 50 for every method in the held-out quadrant, and in the
-seen quadrants Co-train 36%, Target Only 16%, MSE pairing 12%, EgoBridge 4% ("ViperX quadrant study").
+5000 steps. Its run of record (2-core CPU, 2026-12-20, ``--jobs 2``, 84.6 min): 0 / 50 for every method in
+the held-out quadrant; in the seen quadrants Target Only 74%, Co-train 48%, EgoBridge 20%, MSE pairing 6%
+(docs/benchmarks.md, "ViperX quadrant study").
 """
 
 from __future__ import annotations
@@ -77,9 +75,9 @@ SCALES = {
                    episode_length=8, probe_episodes=1),
     # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
     # to stay inside the 2-hour budget (end to end at 60 demos: 4000 steps 92 min, 5000 104.5 min; 5500 a projected
-    # 121 min); 180 robot demos: with the preset's 75 actions a chunk, Target Only made 74%, 70% and 92% (three
-    # seeds) against 52%, 82% and 48% with 60 (pooled 79% against 61%), at ~5 min more collection and ~3 min more
-    # cache fill a training
+    # 121 min; at 180 demos and 75 executed, 84.6 min on 2026-12-20); 180 robot demos: with the preset's 75
+    # actions a chunk, Target Only made 74%, 70% and 92% (three seeds) against 52%, 82% and 48% with 60 (pooled
+    # 79% against 61%), at ~5 min more collection and ~3 min more cache fill a training
     "cpu": Scale("egobridge_viperx_cpu", 180, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }

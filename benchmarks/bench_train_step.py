@@ -122,7 +122,7 @@ def model_parts(preset: str, rig: Rig, repeats: int, changes: dict | None = None
         opt.zero_grad()
         policy.forward(inputs)[0].backward()
 
-    return {"batch": b, "encoder": timed(encoder, repeats), "head": timed(head, repeats),
+    return {"batch": b, "chunk_size": policy.config.chunk_size, "encoder": timed(encoder, repeats), "head": timed(head, repeats),
             "alignment": timed(alignment, repeats), "optimizer": timed(opt.step, repeats),
             "model_step": timed(full, repeats),
             "model_step (Target Only)": timed(lambda: full(robot_only), repeats)}  # fmt: skip
@@ -176,8 +176,7 @@ def main() -> None:
     for preset in (args.presets or rig.presets).split(","):
         rows[preset] = model_parts(preset, rig, args.repeats)
         if args.data is not None:
-            policy, b = build(preset, rig)
-            rows[preset] |= data_parts(args.data, policy.config.chunk_size, b, args.repeats)
+            rows[preset] |= data_parts(args.data, rows[preset]["chunk_size"], rows[preset]["batch"], args.repeats)
         if changes:
             rows[f"{preset} + {', '.join(args.variant)}"] = model_parts(preset, rig, args.repeats, changes)
     parts = ["data (decode)", "data (cached)", "encoder", "head", "alignment", "optimizer", "model_step",

@@ -24,9 +24,10 @@ Scales: ``smoke`` is a pipeline check of a few minutes on a 2-core CPU (1 demo p
 training steps, 1 short evaluation episode), not a result. ``cpu`` evaluates 50 episodes per cell
 (enough to tell 33% from 0%) and trains ``egobridge_viperx_cpu`` (small conv trunk, frame cache, the
 paper's chunk of 100 steps, 75 of them executed before replanning) on 180 robot + 80 human demos for
-5000 steps. Its run of record (2-core CPU, 2026-12-20, ``--jobs 2``, 84.6 min): 0 / 50 for every method in
-the held-out quadrant; in the seen quadrants Target Only 74%, Co-train 48%, EgoBridge 20%, MSE pairing 6%
-(docs/benchmarks.md, "ViperX quadrant study").
+5000 steps. Its run of record (2-core CPU, 2026-12-20, ``--jobs 2``, 84.6 min; n = 50 per cell, 95% Wilson):
+0 / 50 [0, 7] for every method in the held-out quadrant; in the seen quadrants Target Only 74% [60, 84],
+Co-train 48% [35, 61], EgoBridge 20% [11, 33], MSE pairing 6% [2, 16] (docs/benchmarks.md, "ViperX quadrant
+study").
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ SCALES = {
     # to stay inside the 2-hour budget (end to end at 60 demos: 4000 steps 92 min, 5000 104.5 min; 5500 a projected
     # 121 min; at 180 demos and 75 executed, 84.6 min on 2026-12-20); 180 robot demos: with the preset's 75
     # actions a chunk, Target Only made 74%, 70% and 92% (three seeds) against 52%, 82% and 48% with 60 (pooled
-    # 79% against 61%), at ~5 min more collection and ~3 min more cache fill a training
+    # 79% against 61%), at 5 min more collection alone (7:10 against 2:07) and ~3 min more cache fill a training
     "cpu": Scale("egobridge_viperx_cpu", 180, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }

@@ -1,11 +1,14 @@
-"""Shared fixtures: tiny synthetic datasets built once per session, and a lerobot CLI runner."""
+"""Shared fixtures: tiny synthetic datasets built once per session, a lerobot CLI runner, and a loader for the
+repository's scripts (benchmarks/, examples/), which are not in the package."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -17,6 +20,16 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 BIN = Path(sys.executable).parent
 TINY_PRESET = REPO / "configs" / "policy" / "egobridge_tiny.json"
+
+
+def load_script(path: str, name: str, monkeypatch: pytest.MonkeyPatch) -> ModuleType:
+    """The script at ``REPO / path`` as module ``name``, registered in sys.modules until the test ends (its
+    dataclasses look their module up there)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, name, module)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.fixture(scope="session")

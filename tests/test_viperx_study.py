@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REPO, run_cli
+from conftest import REPO, load_script, run_cli
 
 from lerobot_egobridge.evaluation import DEMO_SEED
 
@@ -83,12 +83,7 @@ def test_smoke_study_writes_table_plot_and_json_and_resumes(tmp_path):
 
 
 def test_a_worker_evaluates_a_finished_checkpoint_before_starting_the_next_training(tmp_path, monkeypatch):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("viperx_run_study", REPO / "examples/viperx_quadrants/run_study.py")
-    study = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, study)  # its dataclasses look their module up
-    spec.loader.exec_module(study)
+    study = load_script("examples/viperx_quadrants/run_study.py", "viperx_run_study", monkeypatch)
     done = []
 
     def train(out, data, scale, method, seed):

@@ -3,23 +3,18 @@ beside the study's rows."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from dataclasses import asdict
 
 import pytest
-from conftest import REPO
+from conftest import load_script
 
 
 @pytest.fixture
 def variants(monkeypatch):
     monkeypatch.setitem(sys.modules, "run_study", None)  # load_study registers the study there; undone after
-    path = REPO / "benchmarks/viperx_study_variants.py"
-    spec = importlib.util.spec_from_file_location("viperx_study_variants", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/viperx_study_variants.py", "viperx_study_variants", monkeypatch)
 
 
 def finished_study(study, root, seed: int = 7) -> None:

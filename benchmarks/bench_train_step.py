@@ -57,7 +57,9 @@ RIGS = {
 }  # fmt: skip
 
 
-def build(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridgePolicy, int]:
+def config(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridgeConfig, int]:
+    """The preset's policy config with ``changes`` and the rig's features, and its batch size; the config
+    checks the fields together (a ValueError), so a bad ``--variant`` stops before any timing."""
     raw = json.loads(preset_path(preset).read_text())
     policy_fields = {k: v for k, v in raw["policy"].items() if k not in ("type", "normalization_mapping")}
     policy_fields |= changes or {}
@@ -68,7 +70,12 @@ def build(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridge
     cfg.human_features = {human_key(rig.ego_camera): PolicyFeature(FeatureType.VISUAL, rig.image),
                           human_key("observation.state"): PolicyFeature(FeatureType.STATE, (rig.human_state,)),
                           human_key("action"): PolicyFeature(FeatureType.ACTION, (rig.human_action,))}  # fmt: skip
-    return EgoBridgePolicy(cfg), raw["batch_size"]
+    return cfg, raw["batch_size"]
+
+
+def build(preset: str, rig: Rig, changes: dict | None = None) -> tuple[EgoBridgePolicy, int]:
+    cfg, b = config(preset, rig, changes)
+    return EgoBridgePolicy(cfg), b
 
 
 def batch(policy: EgoBridgePolicy, rig: Rig, b: int) -> dict[str, torch.Tensor]:
@@ -122,8 +129,8 @@ def model_parts(preset: str, rig: Rig, repeats: int, changes: dict | None = None
         opt.zero_grad()
         policy.forward(inputs)[0].backward()
 
-    return {"batch": b, "chunk_size": policy.config.chunk_size, "encoder": timed(encoder, repeats), "head": timed(head, repeats),
-            "alignment": timed(alignment, repeats), "optimizer": timed(opt.step, repeats),
+    return {"batch": b, "chunk_size": policy.config.chunk_size, "encoder": timed(encoder, repeats),
+            "head": timed(head, repeats), "alignment": timed(alignment, repeats), "optimizer": timed(opt.step, repeats),
             "model_step": timed(full, repeats),
             "model_step (Target Only)": timed(lambda: full(robot_only), repeats)}  # fmt: skip
 
@@ -165,15 +172,21 @@ def main() -> None:
         parser.error("--variant times the model parts only; leave out --data")
     from policy_fields import parse_policy_fields  # benchmarks/ is on sys.path when a script of it runs
 
+    rig = RIGS[args.rig]
+    presets = (args.presets or rig.presets).split(",")
     try:
         changes = parse_policy_fields(args.variant, "--variant")
     except ValueError as err:
         parser.error(str(err))
-    rig = RIGS[args.rig]
+    for preset in presets:
+        try:
+            config(preset, rig, changes)
+        except ValueError as err:
+            parser.error(f"--variant on {preset}: {err}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     rows = {}
-    for preset in (args.presets or rig.presets).split(","):
+    for preset in presets:
         rows[preset] = model_parts(preset, rig, args.repeats)
         if args.data is not None:
             rows[preset] |= data_parts(args.data, rows[preset]["chunk_size"], rows[preset]["batch"], args.repeats)

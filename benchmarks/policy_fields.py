@@ -14,12 +14,13 @@ def parse_policy_fields(items: list[str], flag: str) -> dict:
     changes = {}
     for item in items:
         name, sep, value = item.partition("=")
+        malformed = ValueError(f"{flag} takes FIELD=JSON (e.g. n_action_steps=1), got {item!r}")
+        if not sep:
+            raise malformed
         try:
-            if not sep:
-                raise ValueError
             changes[name] = json.loads(value)
         except ValueError:
-            raise ValueError(f"{flag} takes FIELD=JSON (e.g. n_action_steps=1), got {item!r}") from None
+            raise malformed from None
     unknown = set(changes) - {f.name for f in fields(EgoBridgeConfig)}
     if unknown:
         raise ValueError(f"{flag}: {', '.join(sorted(unknown))} is not an egobridge policy field")

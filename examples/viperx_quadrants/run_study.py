@@ -74,11 +74,9 @@ class Scale:
 SCALES = {
     "smoke": Scale("egobridge_tiny", 1, 1, 48, 64, steps=2, batch_size=2, n_seeds_heldout=1, n_seeds_seen=1,
                    episode_length=8, probe_episodes=1),
-    # sized by benchmarks/viperx_learning_curve.py (docs/benchmarks.md): the paper's chunk of 100 steps; 5000 steps
-    # to stay inside the 2-hour budget (end to end at 60 demos: 4000 steps 92 min, 5000 104.5 min; 5500 a projected
-    # 121 min; at 180 demos and 75 executed, 84.6 min on 2026-12-20); 180 robot demos: with the preset's 75
-    # actions a chunk, Target Only made 74%, 70% and 92% (three seeds) against 52%, 82% and 48% with 60 (pooled
-    # 79% against 61%), at 5 min more collection alone (7:10 against 2:07) and ~3 min more cache fill a training
+    # sized by measurement (docs/benchmarks.md, "ViperX learning curve" and "ViperX quadrant study"): the paper's
+    # chunk of 100 steps; 5000 steps, inside the 2-hour budget (84.6 min end to end with --jobs 2, 2026-12-20);
+    # 180 robot demos (Target Only, three seeds: pooled 79% seen against 61% with 60)
     "cpu": Scale("egobridge_viperx_cpu", 180, 80, 48, 64, steps=5000, batch_size=32, n_seeds_heldout=50,
                  n_seeds_seen=50, episode_length=250, probe_episodes=3),
 }
